@@ -1,0 +1,22 @@
+//! # orient-ins — the navigation core and the one home of geometry
+//!
+//! Everything about rotations, frames, the Earth model and geodesy lives here and nowhere else
+//! in orient (DESIGN.md §2): the adjustment (`orient-ba`), the calibration workflows and the
+//! simulators all call these functions rather than writing their own.
+//!
+//! The crate grows with the navigation issue (strapdown mechanization, error-state Kalman
+//! filter, RTS smoother, trajectory simulation). Today it holds the SO(3) toolkit the
+//! bundle adjustment needs: the exponential and logarithm maps, their Jacobians and the
+//! rotation of a vector by a rotation vector.
+//!
+//! ## Conventions
+//!
+//! * Rotations are *active* and act on column vectors: `p_in_a = rot_a_from_b * p_in_b`.
+//! * A rotation vector (angle-axis) `φ` has angle `|φ|` in radians about the unit axis `φ/|φ|`.
+//! * `[v]×` is the skew-symmetric matrix with `[v]× w = v × w`.
+
+pub mod rotation;
+
+pub use rotation::{
+    exp_so3, left_jacobian_so3, log_so3, right_jacobian_inv_so3, right_jacobian_so3, skew,
+};

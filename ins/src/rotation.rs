@@ -1,0 +1,169 @@
+//! SO(3): exponential and logarithm maps, their Jacobians, skew matrices.
+//!
+//! Formulas (φ a rotation vector, θ = |φ|, K = [φ]×):
+//!
+//! * `Exp(φ) = I + sin θ/θ · K + (1 − cos θ)/θ² · K²` (Rodrigues);
+//! * left Jacobian `J_l(φ) = I + (1 − cos θ)/θ² · K + (θ − sin θ)/θ³ · K²`, with
+//!   `Exp(φ + δ) ≈ Exp(J_l(φ) δ) · Exp(φ)`;
+//! * right Jacobian `J_r(φ) = J_l(−φ)`, with `Exp(φ + δ) ≈ Exp(φ) · Exp(J_r(φ) δ)`, and its
+//!   inverse `J_r⁻¹(φ) = I + ½K + (1/θ² − (1 + cos θ)/(2θ sin θ)) · K²`, so that
+//!   `Log(Exp(φ) · Exp(δ)) ≈ φ + J_r⁻¹(φ) δ`.
+//!
+//! Near θ = 0 every coefficient switches to its Taylor series, so all functions are smooth and
+//! exact to rounding at and around the identity.
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Below this angle (rad) the Taylor series replace the closed forms: the series truncation
+/// error is then far below 1 ulp while the closed forms lose digits to cancellation.
+const SMALL_ANGLE: f64 = 1e-4;
+
+/// `[v]×`, the matrix of the cross product: `skew(v) * w == v.cross(&w)`.
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The coefficients `(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³)` of Rodrigues' formula and
+/// the left Jacobian, for θ² given.
+fn rodrigues_coefficients(theta2: f64) -> (f64, f64, f64) {
+    if theta2 < SMALL_ANGLE * SMALL_ANGLE {
+        (
+            1.0 - theta2 / 6.0,
+            0.5 - theta2 / 24.0,
+            1.0 / 6.0 - theta2 / 120.0,
+        )
+    } else {
+        let theta = theta2.sqrt();
+        let (s, c) = theta.sin_cos();
+        (s / theta, (1.0 - c) / theta2, (theta - s) / (theta2 * theta))
+    }
+}
+
+/// `Exp(φ)`: the rotation matrix of the rotation vector `φ` (rad).
+///
+/// ```
+/// use nalgebra::Vector3;
+/// let r = orient_ins::exp_so3(&Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+/// let x = r * Vector3::x();
+/// assert!((x - Vector3::y()).norm() < 1e-15);
+/// ```
+pub fn exp_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let (a, b, _) = rodrigues_coefficients(phi.norm_squared());
+    let k = skew(phi);
+    Matrix3::identity() + k * a + k * k * b
+}
+
+/// `Log(R)`: the rotation vector (rad, angle in [0, π]) of the rotation matrix `R`.
+///
+/// Through the unit quaternion `[w, v]` (Shepperd's extraction, stable near π):
+/// `φ = 2·atan2(|v|, w) · v/|v|`, which keeps full relative precision for tiny angles
+/// (an `acos` of the trace would lose half the digits).
+pub fn log_so3(rot: &Matrix3<f64>) -> Vector3<f64> {
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*rot));
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
+    let s = v.norm();
+    if s < 1e-300 {
+        return 2.0 * v;
+    }
+    v * (2.0 * s.atan2(w) / s)
+}
+
+/// `J_l(φ)`, the left Jacobian of SO(3): `Exp(φ + δ) ≈ Exp(J_l(φ) δ) · Exp(φ)`.
+///
+/// It is also the derivative of a rotated vector: `∂(Exp(φ) x)/∂φ = −[Exp(φ) x]× J_l(φ)`.
+pub fn left_jacobian_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let (_, b, c) = rodrigues_coefficients(phi.norm_squared());
+    let k = skew(phi);
+    Matrix3::identity() + k * b + k * k * c
+}
+
+/// `J_r(φ) = J_l(−φ)`, the right Jacobian of SO(3): `Exp(φ + δ) ≈ Exp(φ) · Exp(J_r(φ) δ)`.
+pub fn right_jacobian_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
+    left_jacobian_so3(&(-phi))
+}
+
+/// `J_r⁻¹(φ)`: `Log(Exp(φ) · Exp(δ)) ≈ φ + J_r⁻¹(φ) δ`.
+///
+/// Singular at θ = 2π; valid for the principal range θ < 2π the logarithm returns.
+pub fn right_jacobian_inv_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let theta2 = phi.norm_squared();
+    let d = if theta2 < SMALL_ANGLE * SMALL_ANGLE {
+        1.0 / 12.0 + theta2 / 720.0
+    } else {
+        let theta = theta2.sqrt();
+        let (s, c) = theta.sin_cos();
+        1.0 / theta2 - (1.0 + c) / (2.0 * theta * s)
+    };
+    let k = skew(phi);
+    Matrix3::identity() + k * 0.5 + k * k * d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TOL: f64 = 1e-12;
+
+    fn samples() -> Vec<Vector3<f64>> {
+        vec![
+            Vector3::zeros(),
+            Vector3::new(1e-9, -2e-9, 3e-10),
+            Vector3::new(3e-5, 1e-5, -2e-5),
+            Vector3::new(0.3, -0.2, 0.1),
+            Vector3::new(-1.2, 0.4, 2.0),
+            Vector3::new(0.0, 3.0, 0.1),
+        ]
+    }
+
+    #[test]
+    fn exp_is_a_rotation_and_log_inverts_it() {
+        for phi in samples() {
+            let r = exp_so3(&phi);
+            assert!((r.transpose() * r - Matrix3::identity()).norm() < TOL);
+            assert!((r.determinant() - 1.0).abs() < TOL);
+            assert!((log_so3(&r) - phi).norm() < 1e-10 * (1.0 + phi.norm()));
+        }
+    }
+
+    #[test]
+    fn exp_matches_nalgebra_reference() {
+        for phi in samples() {
+            let reference = Rotation3::new(phi).into_inner();
+            assert!((exp_so3(&phi) - reference).norm() < TOL);
+        }
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences() {
+        let h = 1e-6;
+        for phi in samples() {
+            let r = exp_so3(&phi);
+            let jl = left_jacobian_so3(&phi);
+            let jr = right_jacobian_so3(&phi);
+            let jr_inv = right_jacobian_inv_so3(&phi);
+            assert!((jr * jr_inv - Matrix3::identity()).norm() < 1e-9);
+            for k in 0..3 {
+                let mut d = Vector3::zeros();
+                d[k] = h;
+                // Exp(φ + δ) Exp(φ)ᵀ ≈ Exp(J_l δ); Exp(φ)ᵀ Exp(φ + δ) ≈ Exp(J_r δ).
+                let left = log_so3(&(exp_so3(&(phi + d)) * r.transpose())) / h;
+                let right = log_so3(&(r.transpose() * exp_so3(&(phi + d)))) / h;
+                assert!((left - jl.column(k)).norm() < 1e-6, "J_l column {k} at {phi:?}");
+                assert!((right - jr.column(k)).norm() < 1e-6, "J_r column {k} at {phi:?}");
+                let log_step = (log_so3(&(r * exp_so3(&d))) - phi) / h;
+                assert!((log_step - jr_inv.column(k)).norm() < 1e-5, "J_r⁻¹ column {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn skew_is_the_cross_product() {
+        let v = Vector3::new(1.0, -2.0, 0.5);
+        let w = Vector3::new(0.3, 0.7, -1.1);
+        assert!((skew(&v) * w - v.cross(&w)).norm() < TOL);
+    }
+}
