@@ -22,6 +22,7 @@
 
 pub mod error;
 pub mod loss;
+pub mod models;
 pub mod manifold;
 pub mod options;
 pub mod problem;

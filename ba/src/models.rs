@@ -1,0 +1,4 @@
+//! Observation models on top of the engine. Each is a [`crate::Residual`] with its formula,
+//! frames and block order in its doc comment.
+
+pub mod bal;
