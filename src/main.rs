@@ -1,1 +1,208 @@
-fn main() {}
+//! `orient` — the command-line program. Parse → load (orient-io) → build → solve (orient-ba)
+//! → report. Nothing numerical lives here.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use orient_ba::models::bal::BalProblem;
+use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
+
+#[derive(Parser)]
+#[command(
+    name = "orient",
+    version,
+    about = "Photogrammetric bundle adjustment with integrated GPS/INS"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve the embedded synthetic problem (made by orient-testranges) and print the summary.
+    Demo {
+        #[command(flatten)]
+        solver: SolverArgs,
+    },
+    /// Solve a BAL ("Bundle Adjustment in the Large") problem with the Snavely camera model.
+    Bal {
+        /// The BAL text file.
+        file: PathBuf,
+        #[command(flatten)]
+        solver: SolverArgs,
+        /// Write the adjusted problem to this BAL file.
+        #[arg(long, value_name = "FILE")]
+        output: Option<PathBuf>,
+    },
+}
+
+#[derive(Args, Clone)]
+struct SolverArgs {
+    /// Worker threads (0 = all cores). Results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Solver of the reduced camera system.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "dense-schur", "sparse-schur"])]
+    linear_solver: String,
+    /// Stop when |Δcost| ≤ tol · cost.
+    #[arg(long, default_value_t = 1e-6)]
+    function_tolerance: f64,
+    /// Stop when max |x − (x ⊞ −g)| ≤ tol.
+    #[arg(long, default_value_t = 1e-10)]
+    gradient_tolerance: f64,
+    /// Stop when |Δx| ≤ tol · (|x| + tol).
+    #[arg(long, default_value_t = 1e-8)]
+    parameter_tolerance: f64,
+    /// Most iterations (accepted and rejected steps).
+    #[arg(long, default_value_t = 100)]
+    max_iterations: usize,
+    /// Print one JSON object instead of the iteration log and report.
+    #[arg(long)]
+    json: bool,
+}
+
+impl SolverArgs {
+    fn options(&self) -> Result<Options> {
+        let linear_solver: LinearSolverType =
+            self.linear_solver.parse().map_err(anyhow::Error::msg)?;
+        let options = Options {
+            num_threads: self.threads,
+            linear_solver,
+            function_tolerance: self.function_tolerance,
+            gradient_tolerance: self.gradient_tolerance,
+            parameter_tolerance: self.parameter_tolerance,
+            max_num_iterations: self.max_iterations,
+            ..Options::default()
+        };
+        options.validate()?;
+        Ok(options)
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let start = Instant::now();
+    match cli.command {
+        Command::Demo { solver } => {
+            let scene = orient_testranges::bal_scene::BalSceneSpec::default().generate();
+            if !solver.json {
+                println!(
+                    "orient demo: synthetic BAL-style scene from orient-testranges \
+                     ({} cameras, {} points, {} observations, seed {}), cameras and points \
+                     perturbed from the truth",
+                    scene.problem.cameras.len(),
+                    scene.problem.points.len(),
+                    scene.problem.observations.len(),
+                    scene.seed
+                );
+            }
+            let mut problem = scene.problem.clone();
+            let summary = solve_bal(&mut problem, &solver, start)?;
+            if !solver.json {
+                let rms = (2.0 * summary.final_cost / summary.num_residuals as f64).sqrt();
+                println!(
+                    "image residual RMS {rms:.4} px (simulated noise σ = {} px)",
+                    scene.noise_px
+                );
+            }
+        }
+        Command::Bal {
+            file,
+            solver,
+            output,
+        } => {
+            let mut problem = orient_io::bal::read_bal(&file)?;
+            let summary = solve_bal(&mut problem, &solver, start)?;
+            if let Some(out) = output {
+                orient_io::bal::write_bal(&out, &problem)
+                    .with_context(|| format!("writing {}", out.display()))?;
+                if !solver.json {
+                    println!("adjusted problem written to {}", out.display());
+                }
+            }
+            let _ = summary;
+        }
+    }
+    Ok(())
+}
+
+/// Builds, solves and reports a BAL problem; `problem` receives the estimates.
+fn solve_bal(problem: &mut BalProblem, args: &SolverArgs, start: Instant) -> Result<Summary> {
+    let options = args.options()?;
+    let (mut ls, blocks) = problem.build_problem()?;
+    let behind = problem.num_behind_camera();
+    let json = args.json;
+    let mut print = |it: &IterationSummary| {
+        if !json {
+            if it.iteration == 0 {
+                println!("{}", Summary::iteration_header());
+            }
+            println!("{}", Summary::iteration_line(it));
+            let _ = std::io::stdout().flush();
+        }
+    };
+    let solve_start = Instant::now();
+    let summary = orient_ba::solve_with_callback(&mut ls, &options, &mut print)?;
+    let solve_seconds = solve_start.elapsed().as_secs_f64();
+    problem.update_from(&ls, &blocks);
+    if json {
+        let value = serde_json::json!({
+            "initial_cost": summary.initial_cost,
+            "final_cost": summary.final_cost,
+            "iterations": summary.num_iterations(),
+            "successful_iterations": summary.num_successful_steps,
+            "termination": summary.termination.name(),
+            "termination_message": summary.termination.to_string(),
+            "converged": summary.termination.is_converged(),
+            "wall_seconds": start.elapsed().as_secs_f64(),
+            "solve_seconds": solve_seconds,
+            "num_cameras": problem.cameras.len(),
+            "num_points": problem.points.len(),
+            "num_observations": problem.observations.len(),
+            "num_behind_camera": behind,
+            "num_residuals": summary.num_residuals,
+            "num_parameters": summary.num_parameters,
+            "threads": summary.num_threads,
+            "linear_solver": summary.linear_solver.name(),
+            "timings": {
+                "preprocessing": summary.timings.preprocessing,
+                "residual_evaluation": summary.timings.residual_evaluation,
+                "jacobian_evaluation": summary.timings.jacobian_evaluation,
+                "schur_reduction": summary.timings.schur_reduction,
+                "factorization": summary.timings.factorization,
+                "back_substitution": summary.timings.back_substitution,
+                "total": summary.timings.total,
+            },
+        });
+        println!("{value}");
+    } else {
+        println!();
+        println!(
+            "{} cameras, {} points, {} observations ({} with the point behind the camera: \
+             residual zeroed)",
+            problem.cameras.len(),
+            problem.points.len(),
+            problem.observations.len(),
+            behind
+        );
+        print!("{}", summary.full_report());
+        println!("{}", summary.brief_report());
+        println!("wall time {:.3} s", start.elapsed().as_secs_f64());
+    }
+    Ok(summary)
+}

@@ -21,20 +21,25 @@
 //!   number of threads.
 
 pub mod error;
+pub mod gradient_check;
 pub mod loss;
-pub mod models;
 pub mod manifold;
+pub mod models;
 pub mod options;
 pub mod problem;
 pub mod residual;
 pub mod summary;
 
-pub(crate) mod engine;
+mod engine;
+mod solver;
 
+pub use engine::Engine;
 pub use error::{BaError, EvalError};
+pub use gradient_check::{check_jacobians, JacobianCheck};
 pub use loss::RobustLoss;
 pub use manifold::{Euclidean, Manifold, So3Quaternion, So3RotationVector};
 pub use options::{LinearSolverType, Options};
 pub use problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock, ResidualId};
 pub use residual::{JacobianSlots, Residual, MAX_BLOCKS_PER_RESIDUAL};
+pub use solver::{solve, solve_with_callback};
 pub use summary::{GroupCost, IterationSummary, Summary, TerminationReason, Timings};

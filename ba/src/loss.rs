@@ -124,8 +124,14 @@ mod tests {
                 let h = 1e-6 * s;
                 let [_, d1, d2] = loss.evaluate(s);
                 let (p, m) = (loss.evaluate(s + h), loss.evaluate(s - h));
-                assert!(((p[0] - m[0]) / (2.0 * h) - d1).abs() < 1e-7, "{loss:?} ρ′ at {s}");
-                assert!(((p[1] - m[1]) / (2.0 * h) - d2).abs() < 1e-6, "{loss:?} ρ″ at {s}");
+                assert!(
+                    ((p[0] - m[0]) / (2.0 * h) - d1).abs() < 1e-7,
+                    "{loss:?} ρ′ at {s}"
+                );
+                assert!(
+                    ((p[1] - m[1]) / (2.0 * h) - d2).abs() < 1e-6,
+                    "{loss:?} ρ″ at {s}"
+                );
             }
         }
     }

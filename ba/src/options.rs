@@ -124,7 +124,10 @@ impl Options {
         non_negative("function_tolerance", self.function_tolerance)?;
         non_negative("gradient_tolerance", self.gradient_tolerance)?;
         non_negative("parameter_tolerance", self.parameter_tolerance)?;
-        positive("initial_trust_region_radius", self.initial_trust_region_radius)?;
+        positive(
+            "initial_trust_region_radius",
+            self.initial_trust_region_radius,
+        )?;
         positive("max_trust_region_radius", self.max_trust_region_radius)?;
         positive("min_trust_region_radius", self.min_trust_region_radius)?;
         positive("min_lm_diagonal", self.min_lm_diagonal)?;

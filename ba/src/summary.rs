@@ -191,24 +191,41 @@ impl Summary {
         let t = &self.timings;
         let _ = writeln!(s, "Solver Summary (orient-ba)");
         let _ = writeln!(s);
-        let _ = writeln!(s, "{:<36}{:>12}", "Parameter blocks", self.num_parameter_blocks);
+        let _ = writeln!(
+            s,
+            "{:<36}{:>12}",
+            "Parameter blocks", self.num_parameter_blocks
+        );
         let _ = writeln!(s, "{:<36}{:>12}", "Parameters", self.num_parameters);
         let _ = writeln!(
             s,
             "{:<36}{:>12}",
             "Effective parameters", self.num_effective_parameters
         );
-        let _ = writeln!(s, "{:<36}{:>12}", "Eliminated blocks", self.num_eliminated_blocks);
+        let _ = writeln!(
+            s,
+            "{:<36}{:>12}",
+            "Eliminated blocks", self.num_eliminated_blocks
+        );
         let _ = writeln!(
             s,
             "{:<36}{:>12}",
             "Reduced system size", self.num_reduced_parameters
         );
-        let _ = writeln!(s, "{:<36}{:>12}", "Residual blocks", self.num_residual_blocks);
+        let _ = writeln!(
+            s,
+            "{:<36}{:>12}",
+            "Residual blocks", self.num_residual_blocks
+        );
         let _ = writeln!(s, "{:<36}{:>12}", "Residuals", self.num_residuals);
         let _ = writeln!(s);
         let _ = writeln!(s, "{:<36}{:>12}", "Minimizer", "LEVENBERG_MARQUARDT");
-        let _ = writeln!(s, "{:<36}{:>12}", "Linear solver", self.linear_solver.name());
+        let _ = writeln!(
+            s,
+            "{:<36}{:>12}",
+            "Linear solver",
+            self.linear_solver.name()
+        );
         let _ = writeln!(s, "{:<36}{:>12}", "Threads", self.num_threads);
         let _ = writeln!(s);
         let _ = writeln!(s, "{:<36}{:>12.6e}", "Initial cost", self.initial_cost);
@@ -229,7 +246,11 @@ impl Summary {
             }
         }
         let _ = writeln!(s);
-        let _ = writeln!(s, "{:<36}{:>12}", "Successful steps", self.num_successful_steps);
+        let _ = writeln!(
+            s,
+            "{:<36}{:>12}",
+            "Successful steps", self.num_successful_steps
+        );
         let _ = writeln!(
             s,
             "{:<36}{:>12}",
@@ -250,7 +271,11 @@ impl Summary {
         );
         let _ = writeln!(s, "{:<36}{:>12.4}", "  Schur reduction", t.schur_reduction);
         let _ = writeln!(s, "{:<36}{:>12.4}", "  Factorization", t.factorization);
-        let _ = writeln!(s, "{:<36}{:>12.4}", "  Back-substitution", t.back_substitution);
+        let _ = writeln!(
+            s,
+            "{:<36}{:>12.4}",
+            "  Back-substitution", t.back_substitution
+        );
         let _ = writeln!(s, "{:<36}{:>12.4}", "Total", t.total);
         let _ = writeln!(s);
         let _ = writeln!(s, "Termination: {}", self.termination);

@@ -2,17 +2,31 @@
 """Run `orient bal` and the Ceres peer (ceres_bal.py) on one BAL file with the same options,
 measure each process (wall time, peak RSS), and print the figures side by side.
 
-Normally started by bal_vs_ceres.sh, which prepares the virtual environment and the binary.
-Peak RSS comes from /usr/bin/time -v when it exists, else from os.wait4() on the child
-(the kernel's per-child rusage, the same figure /usr/bin/time reports).
+Normally started by bal_vs_ceres.sh, which prepares the virtual environment and the binary:
+
+    compare.py FILE [--threads N] [--linear-solver sparse-schur|dense-schur] [--repeat K]
+                    [--ceres-only] [--formulation colmap|snavely] [--verify] [--json]
+                    [--function-tolerance 1e-6] [--gradient-tolerance 1e-10]
+                    [--parameter-tolerance 1e-8] [--max-iterations 100]
+                    [--ours BIN] [--python PY] [--skip-ours] [--ours-note TEXT]
+
+With --repeat K each side runs K times, alternately (ours, Ceres, Ceres, ours, ours, ...),
+and times and peak RSS are the medians over the K runs; costs, iterations and termination
+come from the first run, and any run that disagrees is reported.
+Peak RSS comes from /usr/bin/time -v when it exists, else from os.wait4() on the child.
+Exit status: 0 when every side asked for produced figures, 1 when one did not (ours missing
+or failing: Ceres's side is still printed), 2 on a usage error.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
+import platform
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -22,11 +36,21 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 GNU_TIME = os.environ.get("PEERS_GNU_TIME", "/usr/bin/time")   # set to "" to force os.wait4
 
+TIMED = ("wall_seconds", "solve_seconds", "process_seconds", "peak_rss_mib",
+         "linear_solver_seconds", "residual_evaluation_seconds", "jacobian_evaluation_seconds",
+         "read_seconds", "setup_seconds")
+FIXED = ("initial_cost", "final_cost", "iterations", "successful_iterations", "termination",
+         "termination_reason", "num_residuals", "num_parameters", "threads", "linear_solver")
+
+
+# ----------------------------------------------------------------------------------------
+# running and measuring one process
+# ----------------------------------------------------------------------------------------
 
 def run_measured(cmd: list[str], cwd: str) -> dict:
     """Runs cmd; returns rc, stdout, stderr, elapsed seconds, peak RSS in KiB (or None)."""
-    res = {"cmd": cmd, "rc": None, "stdout": "", "stderr": "", "elapsed": None, "maxrss_kib": None,
-           "error": None}
+    res = {"cmd": cmd, "rc": None, "stdout": "", "stderr": "", "elapsed": None,
+           "maxrss_kib": None, "error": None}
     use_time = bool(GNU_TIME) and os.access(GNU_TIME, os.X_OK)
     tfile = None
     full = cmd
@@ -41,10 +65,12 @@ def run_measured(cmd: list[str], cwd: str) -> dict:
         p = subprocess.Popen(full, cwd=cwd, stdout=out_f, stderr=err_f, stdin=subprocess.DEVNULL)
     except OSError as e:
         res["error"] = f"cannot start {cmd[0]}: {e}"
+        if tfile:
+            os.unlink(tfile)
         return res
     _, status, ru = os.wait4(p.pid, 0)
-    p.returncode = os.waitstatus_to_exitcode(status)
     res["elapsed"] = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
     res["rc"] = p.returncode
     out_f.seek(0)
     err_f.seek(0)
@@ -62,13 +88,17 @@ def run_measured(cmd: list[str], cwd: str) -> dict:
                         res["rc"] = int(line.split(":")[1])
                     elif line.startswith("Command terminated by signal"):
                         res["rc"] = -int(line.split()[-1])
+                    elif line.startswith("Command exited with non-zero status"):
+                        res["rc"] = int(line.split()[-1])
         finally:
             os.unlink(tfile)
+        if res["rc"] is not None and p.returncode != 0 and res["rc"] == 0:
+            res["rc"] = p.returncode
         res["rss_source"] = "/usr/bin/time -v"
     else:
         # KiB on Linux. The kernel's figure is max(peak of the program, resident size of the
-        # launching process image at exec time), so a program smaller than this Python
-        # launcher reads as the launcher's size; rss_floor_kib tells that floor.
+        # launching process at exec time), so a program smaller than this launcher reads as
+        # the launcher's size; rss_floor_kib tells that floor.
         res["maxrss_kib"] = int(ru.ru_maxrss)
         res["rss_source"] = "os.wait4 rusage"
         res["rss_floor_kib"] = launcher_floor_kib()
@@ -87,15 +117,6 @@ def launcher_floor_kib():
     return _FLOOR
 
 
-def fmt_rss(r):
-    if r["maxrss_kib"] is None:
-        return "-"
-    floor = r.get("rss_floor_kib")
-    if floor is not None and r["maxrss_kib"] <= floor * 1.05:
-        return f"<={r['maxrss_kib'] / 1024:.1f}"
-    return f"{r['maxrss_kib'] / 1024:.1f}"
-
-
 def last_json(text: str) -> dict | None:
     for line in reversed(text.strip().splitlines()):
         line = line.strip()
@@ -109,125 +130,308 @@ def last_json(text: str) -> dict | None:
     return None
 
 
-def fmt_e(x, digits=7):
-    return "-" if x is None else f"{x:.{digits - 1}e}"
+def tail(text: str, n=12) -> list[str]:
+    return text.strip().splitlines()[-n:] if text.strip() else []
 
 
-def fmt_f(x, nd=3):
+def one_run(name: str, cmd: list[str]) -> tuple[dict | None, str | None, list[str]]:
+    """(record, None, []) or (None, why, stderr tail)."""
+    r = run_measured(cmd, cwd=ROOT)
+    if r["error"]:
+        return None, r["error"], []
+    d = last_json(r["stdout"])
+    if r["rc"] != 0 or d is None:
+        why = f"exit status {r['rc']}" + (", no JSON object on stdout" if d is None else "")
+        return None, why, tail(r["stderr"]) or tail(r["stdout"])
+    rec = dict(d)
+    rec["process_seconds"] = r["elapsed"]
+    rec["peak_rss_mib"] = None if r["maxrss_kib"] is None else r["maxrss_kib"] / 1024.0
+    rec["rss_source"] = r.get("rss_source")
+    if r.get("rss_floor_kib") is not None:
+        rec["rss_floor_mib"] = r["rss_floor_kib"] / 1024.0
+    rec.pop("trace", None)
+    return rec, None, []
+
+
+def summarize(runs: list[dict]) -> dict:
+    first = runs[0]
+    s = {k: first.get(k) for k in FIXED if k in first}
+    for k in ("version", "formulation", "schur_structure", "message", "rss_source",
+              "rss_after_imports_mib"):
+        if k in first:
+            s[k] = first[k]
+    for k in TIMED:
+        vals = [r[k] for r in runs if isinstance(r.get(k), (int, float))]
+        if vals:
+            s[k] = statistics.median(vals)
+            s[k + "_all"] = vals
+    disagree = {}
+    for k in ("initial_cost", "final_cost", "iterations", "termination"):
+        vals = [r.get(k) for r in runs]
+        if any(v != vals[0] for v in vals):
+            disagree[k] = vals
+    if disagree:
+        s["runs_disagree"] = disagree
+    s["runs"] = len(runs)
+    return s
+
+
+# ----------------------------------------------------------------------------------------
+# printing
+# ----------------------------------------------------------------------------------------
+
+def fe(x, d=10):
+    return "-" if x is None else f"{x:.{d}e}"
+
+
+def ff(x, nd=3):
     return "-" if x is None else f"{x:.{nd}f}"
+
+
+def print_table(rows, header):
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    print("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+    print("  ".join("-" * w for w in widths))
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths)))
+
+
+def machine_info() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = None
+    return {"cpu": cpu, "cpus": os.cpu_count(), "loadavg_at_start": load,
+            "python": platform.python_version(), "kernel": platform.release()}
+
+
+def sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("file")
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--linear-solver", choices=["sparse-schur", "dense-schur"], default="sparse-schur")
-    ap.add_argument("--ours", default=os.path.join(ROOT, "target", "release", "orient"),
-                    help="our binary (default: target/release/orient)")
-    ap.add_argument("--python", default=sys.executable,
-                    help="Python with pycolmap (default: this interpreter)")
+    ap.add_argument("--linear-solver", choices=["sparse-schur", "dense-schur"],
+                    default="sparse-schur")
+    ap.add_argument("--function-tolerance", default="1e-6")
+    ap.add_argument("--gradient-tolerance", default="1e-10")
+    ap.add_argument("--parameter-tolerance", default="1e-8")
+    ap.add_argument("--max-iterations", default="100")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per side; medians are reported")
+    ap.add_argument("--ceres-only", action="store_true", help="do not run our binary")
+    ap.add_argument("--formulation", choices=["colmap", "snavely"], default="colmap",
+                    help="how Ceres is given the problem (see ceres_bal.py); default colmap")
+    ap.add_argument("--verify", action="store_true",
+                    help="first run ceres_bal.py --verify once (untimed) and print its checks")
+    ap.add_argument("--json", action="store_true",
+                    help="print one JSON object (all runs, medians, ratios) instead of the table")
+    ap.add_argument("--ours", default=os.path.join(ROOT, "target", "release", "orient"))
+    ap.add_argument("--python", default=sys.executable, help="Python with pycolmap and pyceres")
     ap.add_argument("--ours-note", default="", help="why our side may be missing (from the build)")
     ap.add_argument("--skip-ours", action="store_true",
-                    help="do not run our binary (the build failed); report --ours-note instead")
-    ap.add_argument("--json", action="store_true", help="also print both results as one JSON line")
-    ap.add_argument("extra", nargs="*", help="extra options passed to both solvers (after --)")
+                    help="do not run our binary (its build failed); report --ours-note instead")
     args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error("--repeat must be >= 1")
+    if args.threads < 1:
+        ap.error("--threads must be >= 1")
 
     path = os.path.abspath(args.file)
     if not os.path.isfile(path):
         print(f"error: no such file: {args.file}", file=sys.stderr)
         return 2
-    common = ["--json", "--threads", str(args.threads), "--linear-solver", args.linear_solver]
+    common = ["--threads", str(args.threads), "--linear-solver", args.linear_solver,
+              "--function-tolerance", args.function_tolerance,
+              "--gradient-tolerance", args.gradient_tolerance,
+              "--parameter-tolerance", args.parameter_tolerance,
+              "--max-iterations", args.max_iterations, "--json"]
+    ours_cmd = [args.ours, "bal", path] + common
+    ceres_cmd = [args.python, os.path.join(HERE, "ceres_bal.py"), path] + common + \
+        ["--formulation", args.formulation]
+    info = machine_info()
 
-    rows, failures = [], []
+    verify = None
+    if args.verify:
+        print("verify: running ceres_bal.py --verify (untimed) ...", file=sys.stderr)
+        r = run_measured(ceres_cmd + ["--verify"], cwd=ROOT)
+        d = last_json(r["stdout"])   # exit status 3 = a check failed, the JSON is still there
+        verify = d.get("verify") if d and "verify" in d else \
+            {"failed": [r["error"] or f"exit status {r['rc']}"] + tail(r["stderr"])}
 
-    # ---- ours
-    if args.skip_ours:
-        failures.append(("orient", "not run: " + (args.ours_note or "skipped"), []))
-    elif os.access(args.ours, os.X_OK):
-        r = run_measured([args.ours, "bal", path] + common + args.extra, cwd=ROOT)
-        d = last_json(r["stdout"]) if r["rc"] == 0 else None
-        if d is None:
-            why = r["error"] or f"exit status {r['rc']}" + ("" if r["rc"] != 0 else ", no JSON line")
-            failures.append(("orient", why, r["stderr"].strip().splitlines()[-8:]))
-        else:
-            rows.append(("orient", d, r))
-    else:
-        failures.append(("orient", f"binary {args.ours} not found"
-                         + (f" ({args.ours_note})" if args.ours_note else ""), []))
+    want_ours = not args.ceres_only
+    ours_error = None
+    ours_tail: list[str] = []
+    if want_ours and args.skip_ours:
+        ours_error = "not run: " + (args.ours_note or "skipped")
+    elif want_ours and not os.access(args.ours, os.X_OK):
+        ours_error = f"binary {args.ours} not found" + \
+            (f" ({args.ours_note})" if args.ours_note else "")
+    ceres_error = None
+    ceres_tail: list[str] = []
+    runs = {"orient": [], "ceres": []}
+    for k in range(args.repeat):
+        order = ["orient", "ceres"] if k % 2 == 0 else ["ceres", "orient"]
+        for side in order:
+            if side == "orient" and (not want_ours or ours_error):
+                continue
+            if side == "ceres" and ceres_error:
+                continue
+            print(f"run {k + 1}/{args.repeat}: {side} ...", file=sys.stderr)
+            rec, why, err = one_run(side, ours_cmd if side == "orient" else ceres_cmd)
+            if rec is None:
+                if side == "orient":
+                    ours_error, ours_tail = why, err
+                else:
+                    ceres_error, ceres_tail = why, err
+            else:
+                runs[side].append(rec)
 
-    # ---- Ceres
-    r = run_measured([args.python, os.path.join(HERE, "ceres_bal.py"), path] + common + args.extra,
-                     cwd=ROOT)
-    d = last_json(r["stdout"])
-    if d is None:
-        why = r["error"] or f"exit status {r['rc']}, no JSON line"
-        failures.append(("ceres", why, r["stderr"].strip().splitlines()[-8:]))
-    else:
-        rows.append(("ceres", d, r))
+    ceres = summarize(runs["ceres"]) if runs["ceres"] else None
+    ours = summarize(runs["orient"]) if runs["orient"] else None
 
-    ceres = next((d for n, d, _ in rows if n == "ceres"), None)
-    ours = next((d for n, d, _ in rows if n == "orient"), None)
-
-    print(f"BAL file: {path}")
-    print(f"options:  threads={args.threads} linear-solver={args.linear_solver}"
-          + (f" extra={' '.join(args.extra)}" if args.extra else ""))
-    for n, d, _ in rows:
-        bits = [str(d[k]) for k in ("version",) if d.get(k)]
-        if d.get("termination"):
-            bits.append(f"termination {d['termination']}")
-        print(f"{n}: {'; '.join(bits)}")
-    print()
-    hdr = ["solver", "threads", "linear solver", "initial cost", "final cost", "final rel. diff",
-           "iters", "solve s", "wall s", "process s", "peak RSS MiB"]
-    table = []
-    for n, d, r in rows:
-        rel = None
-        if ceres is not None and n != "ceres" and ceres.get("final_cost"):
-            rel = (d["final_cost"] - ceres["final_cost"]) / abs(ceres["final_cost"])
-        table.append([
-            n, str(d.get("threads", args.threads)),
-            str(d.get("linear_solver", args.linear_solver)).lower().replace("_", "-"),
-            fmt_e(d.get("initial_cost")), fmt_e(d.get("final_cost")),
-            "(ref)" if n == "ceres" else ("-" if rel is None else f"{rel:+.2e}"),
-            str(d.get("iterations", "-")), fmt_f(d.get("solve_seconds")), fmt_f(d.get("wall_seconds")),
-            fmt_f(r["elapsed"]),
-            fmt_rss(r)])
-    widths = [max(len(h), *(len(row[i]) for row in table)) if table else len(h)
-              for i, h in enumerate(hdr)]
-    print("  ".join(h.ljust(w) for h, w in zip(hdr, widths)))
-    print("  ".join("-" * w for w in widths))
-    for row in table:
-        print("  ".join(c.ljust(w) for c, w in zip(row, widths)))
-    if ours is not None and ceres is not None:
-        ratios = []
-        for key, label in (("solve_seconds", "solve"), ("wall_seconds", "wall")):
-            a, b = ceres.get(key), ours.get(key)
-            ratios.append(f"{label} {a / b:.2f}x" if a and b else f"{label} -")
-        po = next(r for n, _, r in rows if n == "orient")["elapsed"]
-        pc = next(r for n, _, r in rows if n == "ceres")["elapsed"]
-        ratios.append(f"process {pc / po:.2f}x" if po else "process -")
-        print(f"\nCeres time / our time: {', '.join(ratios)}  (>1 means ours is faster)")
-        notes = []
+    ratios = {}
+    rel = None
+    if ours and ceres:
+        for key in ("wall_seconds", "solve_seconds", "process_seconds", "peak_rss_mib"):
+            a, b = ours.get(key), ceres.get(key)
+            ratios[key] = a / b if a is not None and b else None
+        if ceres.get("final_cost"):
+            rel = (ours["final_cost"] - ceres["final_cost"]) / abs(ceres["final_cost"])
+    notes = []
+    if ours and ceres:
         for key in ("num_residuals", "num_parameters"):
             if ours.get(key) is not None and ceres.get(key) is not None and ours[key] != ceres[key]:
-                notes.append(f"{key}: ours {ours[key]} vs Ceres {ceres[key]}")
-        if notes:
-            print("warning: problems differ: " + "; ".join(notes))
-    if rows:
-        print(f"\npeak RSS from {rows[0][2].get('rss_source')}"
-              + ("; '<=' marks a figure at the launcher's floor (the program is smaller)"
-                 if any(fmt_rss(r).startswith("<=") for _, _, r in rows) else "")
-              + "; 'process s' is the whole process, 'wall s' the solver's own "
-              "file-read-to-finish time")
-    for n, why, tail in failures:
-        print(f"\n{n}: FAILED ({why})")
-        for line in tail:
-            print(f"    {line}")
+                notes.append(f"problems differ: {key}: ours {ours[key]} vs Ceres {ceres[key]}")
+        if ours.get("initial_cost") and ceres.get("initial_cost"):
+            ri = abs(ours["initial_cost"] - ceres["initial_cost"]) / abs(ceres["initial_cost"])
+            if ri > 1e-9:
+                notes.append(f"initial costs differ by {ri:.1e} (relative): not the same model "
+                             "or behind-camera rule")
+
+    ok = ceres is not None and (ours is not None or not want_ours) \
+        and not (verify is not None and verify.get("failed"))
     if args.json:
-        print(json.dumps({n: dict(d, process_seconds=r["elapsed"], peak_rss_kib=r["maxrss_kib"])
-                          for n, d, r in rows}))
-    return 0 if ceres is not None and ours is not None else 1
+        out = {
+            "file": path, "sha256": sha256(path),
+            "options": {"threads": args.threads, "linear_solver": args.linear_solver,
+                        "function_tolerance": float(args.function_tolerance),
+                        "gradient_tolerance": float(args.gradient_tolerance),
+                        "parameter_tolerance": float(args.parameter_tolerance),
+                        "max_iterations": int(args.max_iterations),
+                        "initial_trust_region_radius": 1e4, "repeat": args.repeat,
+                        "ceres_formulation": args.formulation},
+            "machine": info,
+            "commands": {"ours": None if not want_ours else ours_cmd, "ceres": ceres_cmd},
+            "ceres": ceres, "ceres_runs": runs["ceres"], "ceres_error": ceres_error,
+            "ours": ours, "ours_runs": runs["orient"],
+            "ours_error": ours_error if want_ours else "not asked (--ceres-only)",
+            "ratios_ours_over_ceres": ratios or None,
+            "final_cost_rel_diff_ours_vs_ceres": rel,
+            "notes": notes,
+        }
+        if verify is not None:
+            out["verify"] = verify
+        print(json.dumps(out))
+        return 0 if ok else 1
+
+    print(f"BAL file: {path}")
+    print(f"options:  threads={args.threads} linear-solver={args.linear_solver} "
+          f"function-tol={args.function_tolerance} gradient-tol={args.gradient_tolerance} "
+          f"parameter-tol={args.parameter_tolerance} max-iterations={args.max_iterations} "
+          f"(LM, initial radius 1e4, behind-camera residuals zeroed)")
+    print(f"machine:  {info['cpu']}, {info['cpus']} CPUs, load average at start "
+          + (" ".join(f"{x:.2f}" for x in info["loadavg_at_start"])
+             if info["loadavg_at_start"] else "-"))
+    print(f"repeat:   {args.repeat} run(s) per side, alternating; times and RSS are medians")
+    if ceres:
+        print(f"ceres:    {ceres.get('version')}, formulation {ceres.get('formulation')}, "
+              f"Schur structure {ceres.get('schur_structure')}")
+    if ours:
+        print(f"ours:     {args.ours}")
+    print()
+    header = ["side", "final cost", "initial cost", "iters", "termination", "wall s",
+              "solve s", "process s", "peak RSS MiB"]
+    rows = []
+    for name, s in (("orient", ours), ("ceres", ceres)):
+        if s is None:
+            continue
+        rows.append([name, fe(s.get("final_cost")), fe(s.get("initial_cost")),
+                     str(s.get("iterations", "-")),
+                     str(s.get("termination", "-")) + (f"/{s['termination_reason']}"
+                                                       if s.get("termination_reason") else ""),
+                     ff(s.get("wall_seconds")), ff(s.get("solve_seconds")),
+                     ff(s.get("process_seconds")),
+                     ff(s.get("peak_rss_mib"), 1)])
+    if rows:
+        print_table(rows, header)
+    if ours and ceres:
+        def rt(key):
+            v = ratios.get(key)
+            return "-" if v is None else f"{v:.2f}"
+        print(f"\nours / Ceres: wall {rt('wall_seconds')}, solve {rt('solve_seconds')}, "
+              f"process {rt('process_seconds')}, peak RSS {rt('peak_rss_mib')}  "
+              "(< 1: ours is faster / smaller)")
+        print(f"final cost, (ours - Ceres) / Ceres: {rel:+.3e}" if rel is not None else "")
+    if ceres:
+        print(f"\nCeres breakdown (medians): linear solver {ff(ceres.get('linear_solver_seconds'))} s, "
+              f"residual evaluation {ff(ceres.get('residual_evaluation_seconds'))} s, "
+              f"Jacobian evaluation {ff(ceres.get('jacobian_evaluation_seconds'))} s, "
+              f"read {ff(ceres.get('read_seconds'))} s, problem setup "
+              f"{ff(ceres.get('setup_seconds'))} s; RSS after Python imports "
+              f"{ff(ceres.get('rss_after_imports_mib'), 1)} MiB")
+        if ceres.get("formulation") == "snavely":
+            print("  (snavely formulation: residuals and Jacobians are evaluated in Python, so "
+                  "Ceres's wall and solve times are not representative; its linear solver "
+                  "time is)")
+    for name, s in (("orient", ours), ("ceres", ceres)):
+        if s and s.get("runs_disagree"):
+            print(f"note: {name}'s runs disagree: " + "; ".join(
+                f"{k}: {', '.join(fe(v) if isinstance(v, float) else str(v) for v in vals)}"
+                for k, vals in s["runs_disagree"].items()))
+    for n in notes:
+        print("warning: " + n)
+    print("\nwall s: the solver's own figure (ours: whole process; Ceres: file read to solution, "
+          "Python start-up and imports excluded); solve s: the solver proper (Ceres: "
+          "Summary::total_time_in_seconds); process s: the whole process as measured here; "
+          "peak RSS: " + str((ceres or ours or {}).get("rss_source") or "-")
+          + " (Ceres's includes the Python interpreter, numpy and pycolmap)")
+    if verify is not None:
+        print("\nverify (numpy, Snavely model):")
+        for k, v in verify.items():
+            if isinstance(v, dict):
+                print(f"  {'OK  ' if v.get('ok') else 'FAIL'} {k}: ceres {v['ceres']:.12e}, "
+                      f"numpy {v['numpy']:.12e}, rel diff {v['rel_diff']:.1e}")
+            elif isinstance(v, float):
+                print(f"  {k}: {v:.10e}" if "cost" in k else f"  {k}: {v}")
+            elif k != "failed":
+                print(f"  {k}: {v}")
+        print("  verify: " + ("FAILED: " + "; ".join(map(str, verify.get("failed") or []))
+                              if verify.get("failed") else "all checks passed"))
+    if want_ours and ours is None:
+        print(f"\norient: FAILED ({ours_error})")
+        for line in ours_tail:
+            print(f"    {line}")
+        print("only Ceres's side is shown")
+    if ceres is None:
+        print(f"\nceres: FAILED ({ceres_error})")
+        for line in ceres_tail:
+            print(f"    {line}")
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

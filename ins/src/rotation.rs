@@ -35,7 +35,11 @@ fn rodrigues_coefficients(theta2: f64) -> (f64, f64, f64) {
     } else {
         let theta = theta2.sqrt();
         let (s, c) = theta.sin_cos();
-        (s / theta, (1.0 - c) / theta2, (theta - s) / (theta2 * theta))
+        (
+            s / theta,
+            (1.0 - c) / theta2,
+            (theta - s) / (theta2 * theta),
+        )
     }
 }
 
@@ -152,10 +156,19 @@ mod tests {
                 // Exp(φ + δ) Exp(φ)ᵀ ≈ Exp(J_l δ); Exp(φ)ᵀ Exp(φ + δ) ≈ Exp(J_r δ).
                 let left = log_so3(&(exp_so3(&(phi + d)) * r.transpose())) / h;
                 let right = log_so3(&(r.transpose() * exp_so3(&(phi + d)))) / h;
-                assert!((left - jl.column(k)).norm() < 1e-6, "J_l column {k} at {phi:?}");
-                assert!((right - jr.column(k)).norm() < 1e-6, "J_r column {k} at {phi:?}");
+                assert!(
+                    (left - jl.column(k)).norm() < 1e-6,
+                    "J_l column {k} at {phi:?}"
+                );
+                assert!(
+                    (right - jr.column(k)).norm() < 1e-6,
+                    "J_r column {k} at {phi:?}"
+                );
                 let log_step = (log_so3(&(r * exp_so3(&d))) - phi) / h;
-                assert!((log_step - jr_inv.column(k)).norm() < 1e-5, "J_r⁻¹ column {k}");
+                assert!(
+                    (log_step - jr_inv.column(k)).norm() < 1e-5,
+                    "J_r⁻¹ column {k}"
+                );
             }
         }
     }

@@ -1,1 +1,116 @@
-//! placeholder
+//! # orient-io — file formats of orient
+//!
+//! This crate holds the readers and writers of every file format orient consumes or produces,
+//! and nothing else (DESIGN.md §2): no numerics, no solver, no geometry. A reader turns a file
+//! into the data types of the library crates (`orient-ba`, `orient-ins`, `orient-calib`); a
+//! writer does the reverse. Units other than SI/radians (degrees, mm, pixels, …) may appear in
+//! files and are converted here, at the edge.
+//!
+//! Conventions of every format in this crate:
+//!
+//! * **Errors name file, line and field.** All functions return [`IoError`]; a malformed input
+//!   gives [`IoError::Parse`], whose message is one line, for example
+//!
+//!   ```text
+//!   problem.txt:31845: field `camera[0].phi_x`: expected a number, found `abc`
+//!   ```
+//! * **No panic on user data**: truncated files, non-numbers, NaN/inf, out-of-range indices and
+//!   hostile headers (huge counts) are errors, and nothing is allocated from a count before
+//!   the file is known to contain that much data.
+//! * **Writers are atomic**: they write a temporary file in the target's directory and rename
+//!   it, so a failure never leaves a half-written file; floating-point values are written with
+//!   17 significant digits and read back bit-exactly.
+//!
+//! Formats:
+//!
+//! * [`bal`] — "Bundle Adjustment in the Large" problem files
+//!   ([`orient_ba::models::bal::BalProblem`]).
+
+pub mod bal;
+pub mod error;
+
+pub use error::IoError;
+
+use std::ffi::OsString;
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Writes `contents` to `path` atomically: to a new temporary file in the same directory
+/// (`.{name}.{pid}.{n}.tmp`), flushed to disk, then renamed over `path`. On any failure the
+/// temporary file is removed and `path` is left as it was.
+pub(crate) fn write_atomically(path: &Path, contents: &[u8]) -> Result<(), IoError> {
+    let write_error = |source| IoError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let name = path.file_name().ok_or_else(|| {
+        write_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the path does not end in a file name",
+        ))
+    })?;
+    let dir = match path.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => parent,
+        _ => Path::new("."),
+    };
+
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let mut created = None;
+    for _ in 0..100 {
+        let mut tmp_name = OsString::from(".");
+        tmp_name.push(name);
+        tmp_name.push(format!(
+            ".{}.{}.tmp",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let tmp_path = dir.join(tmp_name);
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp_path)
+        {
+            Ok(file) => {
+                created = Some((
+                    TempFile {
+                        path: tmp_path,
+                        renamed: false,
+                    },
+                    file,
+                ));
+                break;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(write_error(e)),
+        }
+    }
+    let (mut guard, mut file) = created.ok_or_else(|| {
+        write_error(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            "could not create a temporary file beside it",
+        ))
+    })?;
+    file.write_all(contents)
+        .and_then(|()| file.sync_all())
+        .map_err(write_error)?;
+    drop(file);
+    fs::rename(&guard.path, path).map_err(write_error)?;
+    guard.renamed = true;
+    Ok(())
+}
+
+/// A temporary file that is removed when dropped, unless it has been renamed to its target.
+struct TempFile {
+    path: PathBuf,
+    renamed: bool,
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.renamed {
+            let _ = fs::remove_file(&self.path);
+        }
+    }
+}

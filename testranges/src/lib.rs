@@ -1,1 +1,11 @@
-//! placeholder
+//! # orient-testranges — synthetic truth for every job of orient
+//!
+//! Generators of scenes whose truth is known, so the adjustment, the calibration and the
+//! navigation core can be tested end to end (DESIGN.md §2): calibration ranges, airborne blocks
+//! and land mobile-mapping runs grow here with their issues. Every generator takes a seed and
+//! gives the same scene for the same seed on every machine and thread count.
+//!
+//! Today: [`bal_scene`], a BAL-style scene (Snavely cameras around a point cloud) for the
+//! solver tests and `orient demo`.
+
+pub mod bal_scene;

@@ -12,6 +12,7 @@
 
 use std::ops::Range;
 
+use super::schur::MAX_ELIMINATED_TANGENT;
 use crate::error::BaError;
 use crate::problem::{BlockState, Problem};
 
@@ -43,8 +44,6 @@ pub(crate) struct ResidualLayout {
     pub slots: Range<usize>,
     /// This residual's range in the Jacobian storage.
     pub jac: Range<usize>,
-    /// Σ ambient sizes × m of its non-fixed blocks: the scratch it needs.
-    pub ambient_jac_len: usize,
 }
 
 pub(crate) struct Slot {
@@ -93,6 +92,18 @@ impl Layout {
             offset += b.values.len();
         }
         let num_ambient = offset;
+        for (i, b) in blocks.iter().enumerate() {
+            if b.state == BlockState::Eliminated && b.tangent > MAX_ELIMINATED_TANGENT {
+                return Err(BaError::ParameterBlock {
+                    block: i,
+                    message: format!(
+                        "an eliminated block may have at most {MAX_ELIMINATED_TANGENT} degrees of \
+                         freedom, this one has {}",
+                        b.tangent
+                    ),
+                });
+            }
+        }
 
         let mut tangent = 0;
         let mut reduced_blocks = Vec::new();
@@ -163,7 +174,6 @@ impl Layout {
                 r_offset,
                 slots: slot_start..slots.len(),
                 jac: jac_start..jac_offset,
-                ambient_jac_len,
             });
             r_offset += m;
             max_ambient_jac_len = max_ambient_jac_len.max(ambient_jac_len);
