@@ -2,7 +2,7 @@
 # Solve one BAL file with `orient bal` and with Ceres (pycolmap / pyceres), print both side by side.
 #
 #   benches/peers/bal_vs_ceres.sh FILE [--threads N] [--linear-solver sparse-schur|dense-schur]
-#       [--repeat K] [--json] [--ceres-only] [--verify] [--formulation colmap|snavely]
+#       [--repeat K] [--json] [--ceres-only] [--verify] [--formulation colmap|snavely|cxx]
 #       [--function-tolerance 1e-6] [--gradient-tolerance 1e-10] [--parameter-tolerance 1e-8]
 #       [--max-iterations 100]
 #
@@ -12,7 +12,9 @@
 # tolerances above, initial trust region radius 1e4, N threads, the linear solver); --repeat K
 # runs each side K times alternately and reports medians. If our binary cannot be built, is
 # missing or fails, Ceres's side is still printed and the exit status is 1 (0 when every side
-# asked for produced figures; 2 on a usage error). See benches/peers/README.md.
+# asked for produced figures; 2 on a usage error). --formulation cxx also needs Debian's
+# libceres-dev and g++ (installed with apt-get when missing and running as root); the C++ peer
+# is built into .venv-peers/bin/ceres_bal_cxx. See benches/peers/README.md.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -23,7 +25,7 @@ VENV="$ROOT/.venv-peers"
 PINS=(pycolmap==4.2.1 pyceres==2.6 numpy==2.4.6)
 
 usage() {
-  sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
@@ -31,11 +33,16 @@ usage() {
 case "$1" in -h|--help) usage ;; -*) echo "the BAL file comes first" >&2; usage ;; esac
 FILE="$1"; shift
 CERES_ONLY=0
+FORMULATION=colmap
+prev=""
 for a in "$@"; do
   case "$a" in
     --ceres-only) CERES_ONLY=1 ;;
+    --formulation=*) FORMULATION="${a#*=}" ;;
     -h|--help) usage ;;
   esac
+  [ "$prev" = "--formulation" ] && FORMULATION="$a"
+  prev="$a"
 done
 if [ ! -f "$FILE" ]; then echo "no such file: $FILE" >&2; exit 2; fi
 FILE="$(cd "$(dirname "$FILE")" && pwd)/$(basename "$FILE")"
@@ -51,6 +58,29 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "${PINS[*]}
     || { echo "python3 -m venv failed (Debian: apt-get install python3-venv)" >&2; exit 1; }
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "${PINS[@]}" >&2
   echo "${PINS[*]}" > "$STAMP"
+fi
+
+# (a') the native Ceres peer (formulation cxx only)
+CXX_ARGS=()
+if [ "$FORMULATION" = cxx ]; then
+  CXX_BIN="$VENV/bin/ceres_bal_cxx"
+  CXXFLAGS_PEERS=(-O3 -DNDEBUG -std=c++17 -I/usr/include/eigen3)
+  if [ ! -f /usr/include/ceres/ceres.h ] || ! command -v g++ >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+      echo "installing libceres-dev and g++ (Debian) ..." >&2
+      (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libceres-dev g++) >&2
+    else
+      echo "formulation cxx needs Ceres's headers and g++: apt-get install libceres-dev g++" >&2
+      exit 1
+    fi
+  fi
+  WANT="$(cat "$HERE/ceres_bal.cc" /usr/include/ceres/version.h | sha256sum | cut -c1-16) ${CXXFLAGS_PEERS[*]}"
+  if [ ! -x "$CXX_BIN" ] || [ "$(cat "$CXX_BIN.stamp" 2>/dev/null)" != "$WANT" ]; then
+    echo "building $CXX_BIN ..." >&2
+    g++ "${CXXFLAGS_PEERS[@]}" "$HERE/ceres_bal.cc" -o "$CXX_BIN" -lceres -lglog >&2
+    echo "$WANT" > "$CXX_BIN.stamp"
+  fi
+  CXX_ARGS=(--cxx "$CXX_BIN")
 fi
 
 # (b) our binary
@@ -74,4 +104,4 @@ fi
 # (c)+(d) run both, measure, print
 exec "$VENV/bin/python" "$HERE/compare.py" "$FILE" \
   --python "$VENV/bin/python" --ours "$ROOT/target/release/orient" --ours-note "$NOTE" \
-  ${SKIP[@]+"${SKIP[@]}"} "$@"
+  ${SKIP[@]+"${SKIP[@]}"} ${CXX_ARGS[@]+"${CXX_ARGS[@]}"} "$@"

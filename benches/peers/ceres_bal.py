@@ -478,6 +478,42 @@ def check_jacobian(bal: Bal, n=200, seed=1):
     return worst
 
 
+def verify_block(bal: Bal, initial_cost, final_cost, cams_f, pts_f, extra=None):
+    """The --verify checks; returns (dict, list of failed check names)."""
+    z0, a0, nb0 = snavely_costs(bal)
+    z1, _, nb1 = snavely_costs(bal, cams_f, pts_f)
+    v = {"numpy_initial_cost_zeroed": z0, "numpy_initial_cost_all": a0,
+         "behind_camera_initial": nb0, "numpy_final_cost_zeroed": z1,
+         "behind_camera_final": nb1, **(extra or {})}
+    failed = []
+    for name, a, b, tol in (
+            ("ceres initial cost == numpy zeroed Snavely cost", initial_cost, z0, 1e-10),
+            ("ceres final cost == numpy cost of the returned parameters", final_cost, z1, 1e-9)):
+        # relative, except near a zero cost (e.g. an exactly solvable toy problem), where it
+        # is relative to the initial cost
+        rel = abs(a - b) / max(abs(b), 1e-12 * abs(z0), 1e-300)
+        v[name] = {"ceres": a, "numpy": b, "rel_diff": rel, "ok": rel <= tol}
+        if rel > tol:
+            failed.append(name)
+    return v, failed
+
+
+def check_solution(args) -> int:
+    bal = Bal(args.file)
+    with open(args.check_solution, "rb") as f:
+        sol = np.array(f.read().split(), dtype=np.float64)
+    nc, npt = bal.num_cameras, bal.num_points
+    if sol.size != 9 * nc + 3 * npt:
+        print(f"{args.check_solution}: expected {9 * nc + 3 * npt} numbers, found {sol.size}",
+              file=sys.stderr)
+        return 2
+    v, failed = verify_block(bal, args.claimed_initial_cost, args.claimed_final_cost,
+                             sol[: 9 * nc].reshape(nc, 9), sol[9 * nc:].reshape(npt, 3))
+    v["failed"] = failed
+    print(json.dumps({"final_cost": args.claimed_final_cost, "verify": v}))
+    return 3 if failed else 0
+
+
 def ceres_version(summary) -> str:
     m = re.search(r"Solver Summary \(v (\d+\.\d+\.\d+)", summary.FullReport())
     return m.group(1) if m else "unknown"
@@ -502,9 +538,17 @@ def main(argv=None) -> int:
                     help="numpy checks of the initial and final costs (see the module doc)")
     ap.add_argument("--trace", action="store_true",
                     help="per-iteration costs (snavely formulation only)")
+    ap.add_argument("--check-solution", metavar="PATH",
+                    help="do not solve: run the --verify checks on a solution written by "
+                         "ceres_bal_cxx --write-final PATH, against --claimed-initial-cost and "
+                         "--claimed-final-cost")
+    ap.add_argument("--claimed-initial-cost", type=float)
+    ap.add_argument("--claimed-final-cost", type=float)
     args = ap.parse_args(argv)
     if args.threads < 1:
         ap.error("--threads must be >= 1")
+    if args.check_solution:
+        return check_solution(args)
 
     # imported before the clock starts: wall = file read .. solution, as for a native binary
     if args.formulation == "colmap":
@@ -569,31 +613,12 @@ def main(argv=None) -> int:
 
     failed = []
     if args.verify:
-        z0, a0, nb0 = snavely_costs(bal)
         cams_f, pts_f, extra = final_state()
-        z1, a1, nb1 = snavely_costs(bal, cams_f, pts_f)
-        v = {
-            "numpy_initial_cost_zeroed": z0,
-            "numpy_initial_cost_all": a0,
-            "behind_camera_initial": nb0,
-            "numpy_final_cost_zeroed": z1,
-            "behind_camera_final": nb1,
-            **extra,
-        }
-        checks = [("ceres initial cost == numpy zeroed Snavely cost", s.initial_cost, z0, 1e-10),
-                  ("ceres final cost == numpy cost of the returned parameters", s.final_cost, z1,
-                   1e-9)]
+        v, failed = verify_block(bal, s.initial_cost, s.final_cost, cams_f, pts_f, extra)
         if args.formulation == "snavely":
             v["jacobian_max_rel_error_vs_central_differences"] = check_jacobian(bal)
             if v["jacobian_max_rel_error_vs_central_differences"] > 1e-5:
                 failed.append("analytic Jacobian differs from central differences")
-        for name, a, b, tol in checks:
-            # relative, except near a zero cost (e.g. an exactly solvable toy problem), where
-            # it is relative to the initial cost
-            rel = abs(a - b) / max(abs(b), 1e-12 * abs(z0), 1e-300)
-            v[name] = {"ceres": a, "numpy": b, "rel_diff": rel, "ok": rel <= tol}
-            if rel > tol:
-                failed.append(name)
         v["failed"] = failed
         out["verify"] = v
 

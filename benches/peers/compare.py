@@ -234,8 +234,10 @@ def main(argv=None) -> int:
     ap.add_argument("--max-iterations", default="100")
     ap.add_argument("--repeat", type=int, default=1, help="runs per side; medians are reported")
     ap.add_argument("--ceres-only", action="store_true", help="do not run our binary")
-    ap.add_argument("--formulation", choices=["colmap", "snavely"], default="colmap",
-                    help="how Ceres is given the problem (see ceres_bal.py); default colmap")
+    ap.add_argument("--formulation", choices=["colmap", "snavely", "cxx"], default="colmap",
+                    help="how Ceres is given the problem (see README.md); default colmap")
+    ap.add_argument("--cxx", default=os.path.join(ROOT, ".venv-peers", "bin", "ceres_bal_cxx"),
+                    help="the built ceres_bal.cc (formulation cxx)")
     ap.add_argument("--verify", action="store_true",
                     help="first run ceres_bal.py --verify once (untimed) and print its checks")
     ap.add_argument("--json", action="store_true",
@@ -261,14 +263,31 @@ def main(argv=None) -> int:
               "--parameter-tolerance", args.parameter_tolerance,
               "--max-iterations", args.max_iterations, "--json"]
     ours_cmd = [args.ours, "bal", path] + common
-    ceres_cmd = [args.python, os.path.join(HERE, "ceres_bal.py"), path] + common + \
-        ["--formulation", args.formulation]
+    if args.formulation == "cxx":
+        ceres_cmd = [args.cxx, path] + common
+    else:
+        ceres_cmd = [args.python, os.path.join(HERE, "ceres_bal.py"), path] + common + \
+            ["--formulation", args.formulation]
     info = machine_info()
 
     verify = None
     if args.verify:
         print("verify: running ceres_bal.py --verify (untimed) ...", file=sys.stderr)
-        r = run_measured(ceres_cmd + ["--verify"], cwd=ROOT)
+        if args.formulation == "cxx":
+            fd, sol = tempfile.mkstemp(prefix="peers-solution-")
+            os.close(fd)
+            try:
+                r = run_measured(ceres_cmd + ["--write-final", sol], cwd=ROOT)
+                d = last_json(r["stdout"])
+                if d is not None:
+                    r = run_measured([args.python, os.path.join(HERE, "ceres_bal.py"), path,
+                                      "--check-solution", sol,
+                                      "--claimed-initial-cost", repr(d["initial_cost"]),
+                                      "--claimed-final-cost", repr(d["final_cost"])], cwd=ROOT)
+            finally:
+                os.unlink(sol)
+        else:
+            r = run_measured(ceres_cmd + ["--verify"], cwd=ROOT)
         d = last_json(r["stdout"])   # exit status 3 = a check failed, the JSON is still there
         verify = d.get("verify") if d and "verify" in d else \
             {"failed": [r["error"] or f"exit status {r['rc']}"] + tail(r["stderr"])}
@@ -392,8 +411,14 @@ def main(argv=None) -> int:
               f"residual evaluation {ff(ceres.get('residual_evaluation_seconds'))} s, "
               f"Jacobian evaluation {ff(ceres.get('jacobian_evaluation_seconds'))} s, "
               f"read {ff(ceres.get('read_seconds'))} s, problem setup "
-              f"{ff(ceres.get('setup_seconds'))} s; RSS after Python imports "
-              f"{ff(ceres.get('rss_after_imports_mib'), 1)} MiB")
+              f"{ff(ceres.get('setup_seconds'))} s"
+              + (f"; RSS after Python imports {ff(ceres.get('rss_after_imports_mib'), 1)} MiB"
+                 if ceres.get("rss_after_imports_mib") is not None else ""))
+        if ceres.get("formulation") == "colmap":
+            print("  (colmap formulation: quaternion poses on a manifold, pose and intrinsics as "
+                  "two blocks; an angle-axis solver's iterates differ: on problem-49 the final "
+                  "cost by 6.5e-9 relative, on shrink-1800 by 8.1e-7 and 8 vs 9 iterations. "
+                  "Judge costs and iterations with --formulation snavely or cxx)")
         if ceres.get("formulation") == "snavely":
             print("  (snavely formulation: residuals and Jacobians are evaluated in Python, so "
                   "Ceres's wall and solve times are not representative; its linear solver "
@@ -405,11 +430,12 @@ def main(argv=None) -> int:
                 for k, vals in s["runs_disagree"].items()))
     for n in notes:
         print("warning: " + n)
-    print("\nwall s: the solver's own figure (ours: whole process; Ceres: file read to solution, "
-          "Python start-up and imports excluded); solve s: the solver proper (Ceres: "
+    print("\nwall s: the solver's own figure (ours and Ceres cxx: whole process; Ceres colmap and "
+          "snavely: file read to solution, Python start-up and imports excluded); solve s: the solver proper (Ceres: "
           "Summary::total_time_in_seconds); process s: the whole process as measured here; "
           "peak RSS: " + str((ceres or ours or {}).get("rss_source") or "-")
-          + " (Ceres's includes the Python interpreter, numpy and pycolmap)")
+          + ("" if ceres and ceres.get("formulation") == "cxx" else
+             " (Ceres's includes the Python interpreter, numpy and pycolmap)"))
     if verify is not None:
         print("\nverify (numpy, Snavely model):")
         for k, v in verify.items():

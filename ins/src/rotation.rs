@@ -85,6 +85,18 @@ pub fn left_jacobian_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * b + k * k * c
 }
 
+/// `(Exp(φ), J_l(φ))` together, sharing one `sin_cos` (the hot path of reprojection
+/// Jacobians).
+pub fn exp_and_left_jacobian_so3(phi: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+    let (a, b, c) = rodrigues_coefficients(phi.norm_squared());
+    let k = skew(phi);
+    let k2 = k * k;
+    (
+        Matrix3::identity() + k * a + k2 * b,
+        Matrix3::identity() + k * b + k2 * c,
+    )
+}
+
 /// `J_r(φ) = J_l(−φ)`, the right Jacobian of SO(3): `Exp(φ + δ) ≈ Exp(φ) · Exp(J_r(φ) δ)`.
 pub fn right_jacobian_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
     left_jacobian_so3(&(-phi))
@@ -130,6 +142,15 @@ mod tests {
             assert!((r.transpose() * r - Matrix3::identity()).norm() < TOL);
             assert!((r.determinant() - 1.0).abs() < TOL);
             assert!((log_so3(&r) - phi).norm() < 1e-10 * (1.0 + phi.norm()));
+        }
+    }
+
+    #[test]
+    fn fused_exp_and_jacobian_match_the_separate_ones() {
+        for phi in samples() {
+            let (r, jl) = exp_and_left_jacobian_so3(&phi);
+            assert_eq!(r, exp_so3(&phi));
+            assert_eq!(jl, left_jacobian_so3(&phi));
         }
     }
 

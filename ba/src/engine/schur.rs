@@ -12,31 +12,35 @@
 //! `δe = V⁻¹(−g_e − Wᵀδc)`.
 //!
 //! Storage. Each eliminated block e has the list of distinct reduced blocks it shares a
-//! residual with; for each such pair a *W entry* holds `W_ce` (t_c × t_e, row-major) and
-//! `Y_ce = W_ce V_e⁻¹`. `S` is kept as its lower block triangle (row ≥ col in reduced order),
-//! each block row-major t_row × t_col, and each S block has a fixed list of contributions
-//! (residual pairs `J_aᵀJ_b`, point pairs `−Y_ce W_c'eᵀ`, and the damping on the diagonal).
+//! residual with; for each such pair a *W entry* holds `W_ceᵀ = J_eᵀJ_c` and
+//! `Y_ceᵀ = V_e⁻¹ W_ceᵀ`, both row-major t_e × t_c (transposed, so the products below run
+//! along the long camera dimension and vectorise). `S` is kept as its lower block triangle (row ≥ col in reduced order),
+//! each block row-major t_row × t_col, sorted by (col, row).
 //!
-//! Parallelism (rayon) is over eliminated blocks for V⁻¹, W, Y and δe, and over S blocks and
-//! reduced blocks for S and rhs: every output has exactly one writer, and every sum runs in a
-//! fixed order, so the result does not depend on the number of threads.
+//! Parallelism. The eliminated blocks (and the residuals without one) are split into a fixed
+//! number of *work chunks*, independent of the thread count. Each chunk forms, point by point
+//! while the point's W and Y are in cache, its own partial `S_k` and `rhs_k`; the partials are
+//! then added in chunk order. Every sum therefore runs in the same order for any number of
+//! threads, and the result is bitwise reproducible.
 
 use std::collections::BTreeMap;
+use std::ops::Range;
 
 use rayon::prelude::*;
 
 use super::layout::{Layout, NONE};
 use super::shared::SharedMut;
-use super::small::{add_atb, add_atv, invert_spd};
+use super::small::{add_ata, add_atb, add_atv, invert_spd, set_ab, sub_atb};
 
-/// One term of an S block.
-#[derive(Debug, Clone, Copy)]
-enum Contribution {
-    /// `J_aᵀ J_b` for two slots of one residual (a on the row block, b on the column block).
-    Residual { a: usize, b: usize },
-    /// `−Y_i W_jᵀ` for two W entries of one eliminated block (i on the row block).
-    Eliminated { i: usize, j: usize },
-}
+/// Largest tangent size of an eliminated block (points: 3); checked by the layout.
+pub(crate) const MAX_ELIMINATED_TANGENT: usize = 16;
+
+/// Upper bound on the work chunks (and so on the partial copies of S).
+const MAX_WORK_CHUNKS: usize = 8;
+/// Memory the partial copies of S may take together.
+const PARTIAL_S_BUDGET_BYTES: usize = 256 << 20;
+/// S values per task when the partials are added.
+const SUM_SEGMENT: usize = 4096;
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SBlock {
@@ -47,33 +51,67 @@ pub(crate) struct SBlock {
     pub offset: usize,
 }
 
+/// A term `J_aᵀ J_b` of two slots of one residual, added at `s_offset`.
+#[derive(Debug, Clone, Copy)]
+struct ResidualPair {
+    a: usize,
+    b: usize,
+    s_offset: usize,
+}
+
+/// A term `−Y_i W_jᵀ = −(Y_iᵀ)ᵀ W_jᵀ` of two W entries of one point, added at `s_offset`.
+#[derive(Debug, Clone, Copy)]
+struct PointPair {
+    i: usize,
+    j: usize,
+    s_offset: usize,
+}
+
+/// A work chunk: points and residuals without a point, with its partial S and rhs.
+struct WorkChunk {
+    /// Positions in `Layout::eliminated_blocks`.
+    points: Range<usize>,
+    /// Positions in `Schur::orphans`.
+    orphans: Range<usize>,
+    s_partial: Vec<f64>,
+    rhs_partial: Vec<f64>,
+}
+
 pub(crate) struct Schur {
     /// Per eliminated block (in `Layout::eliminated_blocks` order): its W entries.
     e_w_ptr: Vec<usize>,
-    /// Per W entry: reduced index of its camera, offset into `w_values`/`y_values`.
+    /// Per eliminated block: its point pairs.
+    e_pair_ptr: Vec<usize>,
+    pairs: Vec<PointPair>,
+    /// Per W entry: reduced index of its camera and offset into `w_values`/`y_values`.
     w_reduced: Vec<usize>,
     w_offset: Vec<usize>,
-    /// Per W entry: tangent offset and size of its eliminated block.
-    w_eliminated: Vec<(usize, usize)>,
     w_values: Vec<f64>,
     y_values: Vec<f64>,
-    /// Per eliminated block: offset of its `t_e × t_e` V⁻¹ (and Cholesky work) block.
+    /// Per eliminated block: offset of its `t_e × t_e` V⁻¹.
     v_offset: Vec<usize>,
     v_inverse: Vec<f64>,
-    v_work: Vec<f64>,
     /// Per slot: its W entry (slots of reduced blocks in residuals with an eliminated block).
     slot_w: Vec<usize>,
-    /// Per reduced block: the W entries on it (CSR).
-    c_w_ptr: Vec<usize>,
-    c_w: Vec<usize>,
+    /// Per residual: its reduced-slot pairs (CSR).
+    r_pair_ptr: Vec<usize>,
+    r_pairs: Vec<ResidualPair>,
+    /// Residuals without an eliminated block.
+    orphans: Vec<usize>,
+    /// Tangent size shared by every reduced block, or 0 when they differ.
+    uniform_reduced_tangent: usize,
+    chunks: Vec<WorkChunk>,
     pub(crate) s_blocks: Vec<SBlock>,
-    s_contrib_ptr: Vec<usize>,
-    s_contribs: Vec<Contribution>,
+    /// Start of each reduced block's diagonal S block.
+    s_diagonal: Vec<usize>,
     pub(crate) s_values: Vec<f64>,
     /// `rhs` of the reduced system (length `num_reduced`).
     pub(crate) rhs: Vec<f64>,
-    /// Block indices of the eliminated blocks (as `Layout::eliminated_blocks`).
-    eliminated_blocks: Vec<usize>,
+}
+
+/// Splits `0..n` into `k` contiguous, nearly equal ranges.
+fn split(n: usize, k: usize, i: usize) -> Range<usize> {
+    (n * i / k)..(n * (i + 1) / k)
 }
 
 impl Schur {
@@ -83,10 +121,11 @@ impl Schur {
         for (k, &b) in layout.reduced_blocks.iter().enumerate() {
             reduced_index[b] = k;
         }
+        let tangent_of = |c: usize| layout.blocks[layout.reduced_blocks[c]].tangent;
 
         // W entries per eliminated block, in order of first appearance over its slots.
         let mut e_w_ptr = vec![0];
-        let (mut w_reduced, mut w_offset, mut w_eliminated) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut w_reduced, mut w_offset) = (Vec::new(), Vec::new());
         let mut slot_w = vec![NONE; layout.slots.len()];
         let (mut v_offset, mut vlen, mut wlen) = (Vec::new(), 0, 0);
         let mut seen: Vec<usize> = vec![NONE; nred];
@@ -106,8 +145,7 @@ impl Schur {
                         seen[c] = w_reduced.len();
                         w_reduced.push(c);
                         w_offset.push(wlen);
-                        w_eliminated.push((layout.blocks[eb].tangent_offset, te));
-                        wlen += layout.blocks[layout.reduced_blocks[c]].tangent * te;
+                        wlen += tangent_of(c) * te;
                     }
                     slot_w[si] = seen[c];
                 }
@@ -115,99 +153,147 @@ impl Schur {
             e_w_ptr.push(w_reduced.len());
         }
 
-        // Reduced block → its W entries.
-        let mut c_w_ptr = vec![0usize; nred + 1];
-        for &c in &w_reduced {
-            c_w_ptr[c + 1] += 1;
-        }
+        // S pattern: every diagonal block, residual pairs, point pairs.
+        let mut pattern: BTreeMap<(usize, usize), usize> = BTreeMap::new();
         for c in 0..nred {
-            c_w_ptr[c + 1] += c_w_ptr[c];
+            pattern.insert((c, c), 0);
         }
-        let mut fill = c_w_ptr.clone();
-        let mut c_w = vec![0; w_reduced.len()];
-        for (w, &c) in w_reduced.iter().enumerate() {
-            c_w[fill[c]] = w;
-            fill[c] += 1;
-        }
-
-        // S pattern and contributions.
-        let mut pattern: BTreeMap<(usize, usize), Vec<Contribution>> = BTreeMap::new();
-        for c in 0..nred {
-            pattern.entry((c, c)).or_default();
-        }
+        let reduced_slots = |rl: &super::layout::ResidualLayout| {
+            rl.slots
+                .clone()
+                .filter(|&s| reduced_index[layout.slots[s].block] != NONE)
+        };
         for rl in &layout.residuals {
-            for sa in rl.slots.clone() {
-                let ca = reduced_index[layout.slots[sa].block];
-                if ca == NONE {
-                    continue;
-                }
-                for sb in rl.slots.clone() {
-                    let cb = reduced_index[layout.slots[sb].block];
-                    if cb == NONE || cb > ca {
-                        continue;
+            for sa in reduced_slots(rl) {
+                for sb in reduced_slots(rl) {
+                    let (ca, cb) = (
+                        reduced_index[layout.slots[sa].block],
+                        reduced_index[layout.slots[sb].block],
+                    );
+                    if cb <= ca {
+                        pattern.insert((ca, cb), 0);
                     }
-                    pattern
-                        .entry((ca, cb))
-                        .or_default()
-                        .push(Contribution::Residual { a: sa, b: sb });
                 }
             }
         }
         for k in 0..layout.eliminated_blocks.len() {
             for i in e_w_ptr[k]..e_w_ptr[k + 1] {
                 for j in e_w_ptr[k]..e_w_ptr[k + 1] {
-                    let (ci, cj) = (w_reduced[i], w_reduced[j]);
-                    if cj > ci {
-                        continue;
+                    if w_reduced[j] <= w_reduced[i] {
+                        pattern.insert((w_reduced[i], w_reduced[j]), 0);
                     }
-                    pattern
-                        .entry((ci, cj))
-                        .or_default()
-                        .push(Contribution::Eliminated { i, j });
                 }
             }
         }
-        // Column-major block order (col, then row) for the CSC conversion.
         let mut keys: Vec<(usize, usize)> = pattern.keys().copied().collect();
         keys.sort_by_key(|&(r, c)| (c, r));
-        let tangent_of = |c: usize| layout.blocks[layout.reduced_blocks[c]].tangent;
-        let (mut s_blocks, mut s_contrib_ptr, mut s_contribs) = (Vec::new(), vec![0], Vec::new());
+        let mut s_blocks = Vec::with_capacity(keys.len());
+        let mut s_diagonal = vec![0; nred];
         let mut slen = 0;
         for (row, col) in keys {
+            pattern.insert((row, col), slen);
+            if row == col {
+                s_diagonal[row] = slen;
+            }
             s_blocks.push(SBlock {
                 row,
                 col,
                 offset: slen,
             });
             slen += tangent_of(row) * tangent_of(col);
-            s_contribs.extend_from_slice(&pattern[&(row, col)]);
-            s_contrib_ptr.push(s_contribs.len());
         }
+
+        // Pair lists with their S offsets.
+        let mut r_pair_ptr = vec![0];
+        let mut r_pairs = Vec::new();
+        let mut orphans = Vec::new();
+        for (ri, rl) in layout.residuals.iter().enumerate() {
+            let mut has_eliminated = false;
+            for s in rl.slots.clone() {
+                let b = &layout.blocks[layout.slots[s].block];
+                has_eliminated |= b.state == crate::problem::BlockState::Eliminated;
+            }
+            if !has_eliminated {
+                orphans.push(ri);
+            }
+            for sa in reduced_slots(rl) {
+                for sb in reduced_slots(rl) {
+                    let (ca, cb) = (
+                        reduced_index[layout.slots[sa].block],
+                        reduced_index[layout.slots[sb].block],
+                    );
+                    if cb <= ca {
+                        r_pairs.push(ResidualPair {
+                            a: sa,
+                            b: sb,
+                            s_offset: pattern[&(ca, cb)],
+                        });
+                    }
+                }
+            }
+            r_pair_ptr.push(r_pairs.len());
+        }
+        let mut e_pair_ptr = vec![0];
+        let mut pairs = Vec::new();
+        for k in 0..layout.eliminated_blocks.len() {
+            for i in e_w_ptr[k]..e_w_ptr[k + 1] {
+                for j in e_w_ptr[k]..e_w_ptr[k + 1] {
+                    if w_reduced[j] <= w_reduced[i] {
+                        pairs.push(PointPair {
+                            i,
+                            j,
+                            s_offset: pattern[&(w_reduced[i], w_reduced[j])],
+                        });
+                    }
+                }
+            }
+            e_pair_ptr.push(pairs.len());
+        }
+
+        let uniform_reduced_tangent = match (0..nred).map(tangent_of).min() {
+            Some(t) if (0..nred).all(|c| tangent_of(c) == t) => t,
+            _ => 0,
+        };
+
+        let work = layout.eliminated_blocks.len() + orphans.len();
+        let mut k = MAX_WORK_CHUNKS.min(work.max(1));
+        while k > 1 && k * (slen + layout.num_reduced) * 8 > PARTIAL_S_BUDGET_BYTES {
+            k /= 2;
+        }
+        let chunks = (0..k)
+            .map(|i| WorkChunk {
+                points: split(layout.eliminated_blocks.len(), k, i),
+                orphans: split(orphans.len(), k, i),
+                s_partial: vec![0.0; slen],
+                rhs_partial: vec![0.0; layout.num_reduced],
+            })
+            .collect();
 
         Self {
             e_w_ptr,
+            e_pair_ptr,
+            pairs,
             w_reduced,
             w_offset,
-            w_eliminated,
             w_values: vec![0.0; wlen],
             y_values: vec![0.0; wlen],
             v_offset,
             v_inverse: vec![0.0; vlen],
-            v_work: vec![0.0; vlen],
             slot_w,
-            c_w_ptr,
-            c_w,
+            r_pair_ptr,
+            r_pairs,
+            orphans,
+            uniform_reduced_tangent,
+            chunks,
             s_blocks,
-            s_contrib_ptr,
-            s_contribs,
+            s_diagonal,
             s_values: vec![0.0; slen],
             rhs: vec![0.0; layout.num_reduced],
-            eliminated_blocks: layout.eliminated_blocks.clone(),
         }
     }
 
-    /// Forms `S` and `rhs` from the Jacobian, gradient and damping `μD` (`damping` already
-    /// holds μD per tangent scalar). Returns false when some `V_e` is not positive definite.
+    /// Forms `S` and `rhs` from the Jacobian, gradient and damping `μD` (per tangent scalar).
+    /// Returns false when some `V_e` is not positive definite.
     pub(crate) fn reduce(
         &mut self,
         layout: &Layout,
@@ -215,74 +301,48 @@ impl Schur {
         gradient: &[f64],
         damping: &[f64],
     ) -> bool {
-        // Phase A: per eliminated block, V⁻¹, W and Y = W V⁻¹.
         let w_values = SharedMut::new(&mut self.w_values);
         let y_values = SharedMut::new(&mut self.y_values);
         let v_inverse = SharedMut::new(&mut self.v_inverse);
-        let v_work = SharedMut::new(&mut self.v_work);
-        let (e_w_ptr, w_offset, v_offset, slot_w) =
-            (&self.e_w_ptr, &self.w_offset, &self.v_offset, &self.slot_w);
-        let w_reduced = &self.w_reduced;
+        let ctx = PointContext {
+            layout,
+            jacobian,
+            gradient,
+            damping,
+            e_w_ptr: &self.e_w_ptr,
+            e_pair_ptr: &self.e_pair_ptr,
+            pairs: &self.pairs,
+            w_reduced: &self.w_reduced,
+            w_offset: &self.w_offset,
+            v_offset: &self.v_offset,
+            slot_w: &self.slot_w,
+            r_pair_ptr: &self.r_pair_ptr,
+            r_pairs: &self.r_pairs,
+            w_values: &w_values,
+            y_values: &y_values,
+            v_inverse: &v_inverse,
+        };
+        let (orphans, uniform) = (&self.orphans, self.uniform_reduced_tangent);
         let ok = self
-            .eliminated_blocks
-            .par_iter()
-            .enumerate()
-            .map(|(k, &eb)| {
-                let be = &layout.blocks[eb];
-                let te = be.tangent;
-                let ws = e_w_ptr[k]..e_w_ptr[k + 1];
-                let wrange = if ws.is_empty() {
-                    0..0
-                } else {
-                    let last = ws.end - 1;
-                    let tc = layout.blocks[layout.reduced_blocks[w_reduced[last]]].tangent;
-                    w_offset[ws.start]..w_offset[last] + tc * te
-                };
-                // SAFETY: each eliminated block owns its V block and its W/Y entries.
-                let w_all = unsafe { w_values.range(wrange.clone()) };
-                let y_all = unsafe { y_values.range(wrange.clone()) };
-                let vr = v_offset[k]..v_offset[k] + te * te;
-                let v = unsafe { v_inverse.range(vr.clone()) };
-                let work = unsafe { v_work.range(vr) };
-                w_all.fill(0.0);
-                v.fill(0.0);
-                for &es in layout.slots_of_block(eb) {
-                    let s = &layout.slots[es];
-                    let rl = &layout.residuals[s.residual];
-                    let je = &jacobian[s.jac_offset..s.jac_offset + rl.m * te];
-                    super::small::add_ata(je, rl.m, te, v);
-                    for si in rl.slots.clone() {
-                        let w = slot_w[si];
-                        if w == NONE {
-                            continue;
-                        }
-                        let sc = &layout.slots[si];
-                        let tc = layout.blocks[sc.block].tangent;
-                        let jc = &jacobian[sc.jac_offset..sc.jac_offset + rl.m * tc];
-                        let o = w_offset[w] - wrange.start;
-                        add_atb(jc, tc, je, te, rl.m, &mut w_all[o..o + tc * te]);
+            .chunks
+            .par_iter_mut()
+            .map(|chunk| {
+                chunk.s_partial.fill(0.0);
+                chunk.rhs_partial.fill(0.0);
+                for k in chunk.points.clone() {
+                    let te = layout.blocks[layout.eliminated_blocks[k]].tangent;
+                    // Constant sizes for the common case let the kernels unroll.
+                    let ok = match (te, uniform) {
+                        (3, 9) => ctx.eliminate(k, 3, 9, chunk),
+                        (3, 6) => ctx.eliminate(k, 3, 6, chunk),
+                        _ => ctx.eliminate(k, te, 0, chunk),
+                    };
+                    if !ok {
+                        return false;
                     }
                 }
-                for d in 0..te {
-                    v[d * te + d] += damping[be.tangent_offset + d];
-                }
-                if !invert_spd(v, te, work) {
-                    return false;
-                }
-                // Y = W V⁻¹ per entry.
-                for w in ws {
-                    let tc = layout.blocks[layout.reduced_blocks[w_reduced[w]]].tangent;
-                    let o = w_offset[w] - wrange.start;
-                    let (wb, yb) = (&w_all[o..o + tc * te], &mut y_all[o..o + tc * te]);
-                    for r in 0..tc {
-                        for c in 0..te {
-                            let mut acc = 0.0;
-                            for k in 0..te {
-                                acc += wb[r * te + k] * v[k * te + c];
-                            }
-                            yb[r * te + c] = acc;
-                        }
-                    }
+                for &ri in &orphans[chunk.orphans.clone()] {
+                    ctx.add_residual_pairs(ri, &mut chunk.s_partial);
                 }
                 true
             })
@@ -291,93 +351,46 @@ impl Schur {
             return false;
         }
 
-        // Phase B: S blocks.
-        let (w_values, y_values) = (&self.w_values, &self.y_values);
-        let s_values = SharedMut::new(&mut self.s_values);
-        let (contrib_ptr, contribs) = (&self.s_contrib_ptr, &self.s_contribs);
-        let w_eliminated = &self.w_eliminated;
-        self.s_blocks.par_iter().enumerate().for_each(|(k, sb)| {
-            let tr = layout.blocks[layout.reduced_blocks[sb.row]].tangent;
-            let tc = layout.blocks[layout.reduced_blocks[sb.col]].tangent;
-            // SAFETY: each S block owns its value range.
-            let out = unsafe { s_values.range(sb.offset..sb.offset + tr * tc) };
-            out.fill(0.0);
-            for c in &contribs[contrib_ptr[k]..contrib_ptr[k + 1]] {
-                match *c {
-                    Contribution::Residual { a, b } => {
-                        let (sa, sb_) = (&layout.slots[a], &layout.slots[b]);
-                        let m = layout.residuals[sa.residual].m;
-                        add_atb(
-                            &jacobian[sa.jac_offset..sa.jac_offset + m * tr],
-                            tr,
-                            &jacobian[sb_.jac_offset..sb_.jac_offset + m * tc],
-                            tc,
-                            m,
-                            out,
-                        );
-                    }
-                    Contribution::Eliminated { i, j } => {
-                        // −Y_i W_jᵀ: (tr × te)(te × tc).
-                        let te = w_eliminated[i].1;
-                        let yi = &y_values[w_offset[i]..w_offset[i] + tr * te];
-                        let wj = &w_values[w_offset[j]..w_offset[j] + tc * te];
-                        for r in 0..tr {
-                            for cc in 0..tc {
-                                let mut acc = 0.0;
-                                for q in 0..te {
-                                    acc += yi[r * te + q] * wj[cc * te + q];
-                                }
-                                out[r * tc + cc] -= acc;
-                            }
-                        }
-                    }
-                }
-            }
-            if sb.row == sb.col {
-                let off = layout.blocks[layout.reduced_blocks[sb.row]].tangent_offset;
-                for d in 0..tr {
-                    out[d * tr + d] += damping[off + d];
-                }
-            }
-        });
-
-        // rhs_c = −g_c + Σ_e Y_ce g_e.
-        let rhs = SharedMut::new(&mut self.rhs);
-        let (c_w_ptr, c_w) = (&self.c_w_ptr, &self.c_w);
-        layout
-            .reduced_blocks
-            .par_iter()
+        // S = Σ_k S_k (in chunk order) + μD on the diagonal; rhs = −g_c + Σ_k rhs_k.
+        let chunks = &self.chunks;
+        self.s_values
+            .par_chunks_mut(SUM_SEGMENT)
             .enumerate()
-            .for_each(|(c, &cb)| {
-                let b = &layout.blocks[cb];
-                // SAFETY: each reduced block owns its rhs range.
-                let out = unsafe { rhs.range(b.tangent_offset..b.tangent_offset + b.tangent) };
-                for (o, g) in out.iter_mut().zip(&gradient[b.tangent_offset..]) {
-                    *o = -g;
-                }
-                for &w in &c_w[c_w_ptr[c]..c_w_ptr[c + 1]] {
-                    let (eo, te) = w_eliminated[w];
-                    let y = &y_values[w_offset[w]..w_offset[w] + b.tangent * te];
-                    for r in 0..b.tangent {
-                        let mut acc = 0.0;
-                        for q in 0..te {
-                            acc += y[r * te + q] * gradient[eo + q];
-                        }
-                        out[r] += acc;
+            .for_each(|(seg, out)| {
+                let start = seg * SUM_SEGMENT;
+                out.copy_from_slice(&chunks[0].s_partial[start..start + out.len()]);
+                for c in &chunks[1..] {
+                    for (o, v) in out.iter_mut().zip(&c.s_partial[start..]) {
+                        *o += v;
                     }
                 }
             });
+        for (c, &cb) in layout.reduced_blocks.iter().enumerate() {
+            let b = &layout.blocks[cb];
+            let t = b.tangent;
+            let d = &mut self.s_values[self.s_diagonal[c]..self.s_diagonal[c] + t * t];
+            for i in 0..t {
+                d[i * t + i] += damping[b.tangent_offset + i];
+            }
+        }
+        for (i, o) in self.rhs.iter_mut().enumerate() {
+            *o = -gradient[i];
+            for c in chunks {
+                *o += c.rhs_partial[i];
+            }
+        }
         true
     }
 
     /// `δe = V⁻¹(−g_e − Σ_c W_ceᵀ δc)` for every eliminated block, given `δc` in
     /// `step[..num_reduced]`; writes `step[num_reduced..]`.
     pub(crate) fn back_substitute(&self, layout: &Layout, gradient: &[f64], step: &mut [f64]) {
-        let (reduced, eliminated) = step.split_at_mut(layout.num_reduced);
+        let nr = layout.num_reduced;
+        let (reduced, eliminated) = step.split_at_mut(nr);
         let eliminated = SharedMut::new(eliminated);
         let reduced: &[f64] = reduced;
-        let nr = layout.num_reduced;
-        self.eliminated_blocks
+        layout
+            .eliminated_blocks
             .par_iter()
             .enumerate()
             .for_each(|(k, &eb)| {
@@ -390,13 +403,15 @@ impl Schur {
                 }
                 for w in self.e_w_ptr[k]..self.e_w_ptr[k + 1] {
                     let cb = &layout.blocks[layout.reduced_blocks[self.w_reduced[w]]];
-                    let wb = &self.w_values[self.w_offset[w]..self.w_offset[w] + cb.tangent * te];
+                    let wt = &self.w_values[self.w_offset[w]..self.w_offset[w] + cb.tangent * te];
                     let dc = &reduced[cb.tangent_offset..cb.tangent_offset + cb.tangent];
                     // rhs −= Wᵀ δc
-                    for (r, row) in wb.chunks_exact(te).enumerate() {
-                        for q in 0..te {
-                            rhs[q] -= row[q] * dc[r];
+                    for (q, row) in wt.chunks_exact(cb.tangent).enumerate() {
+                        let mut acc = 0.0;
+                        for (a, d) in row.iter().zip(dc) {
+                            acc += a * d;
                         }
+                        rhs[q] -= acc;
                     }
                 }
                 // SAFETY: each eliminated block owns its step range.
@@ -410,5 +425,131 @@ impl Schur {
     }
 }
 
-/// Largest tangent size of an eliminated block (points: 3); checked by the layout.
-pub(crate) const MAX_ELIMINATED_TANGENT: usize = 16;
+/// What the per-point elimination reads and writes.
+struct PointContext<'a> {
+    layout: &'a Layout,
+    jacobian: &'a [f64],
+    gradient: &'a [f64],
+    damping: &'a [f64],
+    e_w_ptr: &'a [usize],
+    e_pair_ptr: &'a [usize],
+    pairs: &'a [PointPair],
+    w_reduced: &'a [usize],
+    w_offset: &'a [usize],
+    v_offset: &'a [usize],
+    slot_w: &'a [usize],
+    r_pair_ptr: &'a [usize],
+    r_pairs: &'a [ResidualPair],
+    w_values: &'a SharedMut<'a, f64>,
+    y_values: &'a SharedMut<'a, f64>,
+    v_inverse: &'a SharedMut<'a, f64>,
+}
+
+impl PointContext<'_> {
+    fn tangent_of_reduced(&self, c: usize) -> usize {
+        self.layout.blocks[self.layout.reduced_blocks[c]].tangent
+    }
+
+    /// `J_aᵀJ_b` of every reduced-slot pair of residual `ri` into `s`.
+    #[inline(always)]
+    fn add_residual_pairs(&self, ri: usize, s: &mut [f64]) {
+        let m = self.layout.residuals[ri].m;
+        for p in &self.r_pairs[self.r_pair_ptr[ri]..self.r_pair_ptr[ri + 1]] {
+            let (sa, sb) = (&self.layout.slots[p.a], &self.layout.slots[p.b]);
+            let ta = self.layout.blocks[sa.block].tangent;
+            let tb = self.layout.blocks[sb.block].tangent;
+            let ja = &self.jacobian[sa.jac_offset..sa.jac_offset + m * ta];
+            let out = &mut s[p.s_offset..p.s_offset + ta * tb];
+            if p.a == p.b {
+                add_ata(ja, m, ta, out);
+            } else {
+                let jb = &self.jacobian[sb.jac_offset..sb.jac_offset + m * tb];
+                add_atb(ja, ta, jb, tb, m, out);
+            }
+        }
+    }
+
+    /// Eliminates point `k` into the chunk's partial S and rhs: V⁻¹, W, Y = W V⁻¹, the
+    /// residual pairs of its residuals, `−Y_i W_jᵀ` and `Y_i g_e`. `te` is the point's tangent
+    /// size and `tc`, when non-zero, the tangent size of every reduced block (a constant at
+    /// the call site, so the loops are specialised).
+    #[inline(always)]
+    fn eliminate(&self, k: usize, te: usize, tc: usize, chunk: &mut WorkChunk) -> bool {
+        let layout = self.layout;
+        let eb = layout.eliminated_blocks[k];
+        let be = &layout.blocks[eb];
+        let ws = self.e_w_ptr[k]..self.e_w_ptr[k + 1];
+        let tc_of = |w: usize| {
+            if tc != 0 {
+                tc
+            } else {
+                self.tangent_of_reduced(self.w_reduced[w])
+            }
+        };
+        let wrange = if ws.is_empty() {
+            0..0
+        } else {
+            self.w_offset[ws.start]..self.w_offset[ws.end - 1] + tc_of(ws.end - 1) * te
+        };
+        // SAFETY: each point owns its V block and its W/Y entries; points are in one chunk.
+        let w_all = unsafe { self.w_values.range(wrange.clone()) };
+        let y_all = unsafe { self.y_values.range(wrange.clone()) };
+        let v = unsafe {
+            self.v_inverse
+                .range(self.v_offset[k]..self.v_offset[k] + te * te)
+        };
+        w_all.fill(0.0);
+        v.fill(0.0);
+        for &es in layout.slots_of_block(eb) {
+            let s = &layout.slots[es];
+            let rl = &layout.residuals[s.residual];
+            let m = rl.m;
+            let je = &self.jacobian[s.jac_offset..s.jac_offset + m * te];
+            add_ata(je, m, te, v);
+            for si in rl.slots.clone() {
+                let w = self.slot_w[si];
+                if w == NONE {
+                    continue;
+                }
+                let sc = &layout.slots[si];
+                let t = tc_of(w);
+                let jc = &self.jacobian[sc.jac_offset..sc.jac_offset + m * t];
+                let o = self.w_offset[w] - wrange.start;
+                add_atb(je, te, jc, t, m, &mut w_all[o..o + t * te]);
+            }
+            self.add_residual_pairs(s.residual, &mut chunk.s_partial);
+        }
+        for d in 0..te {
+            v[d * te + d] += self.damping[be.tangent_offset + d];
+        }
+        let mut work = [0.0; MAX_ELIMINATED_TANGENT * MAX_ELIMINATED_TANGENT];
+        if !invert_spd(v, te, &mut work) {
+            return false;
+        }
+        let ge = &self.gradient[be.tangent_offset..be.tangent_offset + te];
+        for w in ws.clone() {
+            let t = tc_of(w);
+            let o = self.w_offset[w] - wrange.start;
+            // Yᵀ = V⁻¹ Wᵀ
+            set_ab(v, &w_all[o..], te, t, te, &mut y_all[o..]);
+            // rhs_c += Y g_e = (Yᵀ)ᵀ g_e
+            let c = &layout.blocks[layout.reduced_blocks[self.w_reduced[w]]];
+            let out = &mut chunk.rhs_partial[c.tangent_offset..c.tangent_offset + t];
+            add_atv(&y_all[o..o + t * te], te, t, ge, out);
+        }
+        for p in &self.pairs[self.e_pair_ptr[k]..self.e_pair_ptr[k + 1]] {
+            let (ti, tj) = (tc_of(p.i), tc_of(p.j));
+            let oi = self.w_offset[p.i] - wrange.start;
+            let oj = self.w_offset[p.j] - wrange.start;
+            sub_atb(
+                &y_all[oi..],
+                &w_all[oj..],
+                ti,
+                tj,
+                te,
+                &mut chunk.s_partial[p.s_offset..],
+            );
+        }
+        true
+    }
+}

@@ -4,7 +4,7 @@
 //! contiguous. Specialised fixed-size kernels can replace these without touching callers.
 
 /// `out (n×n, row-major) += Aᵀ A` for row-major `A` of `m × n`.
-#[inline]
+#[inline(always)]
 pub(crate) fn add_ata(a: &[f64], m: usize, n: usize, out: &mut [f64]) {
     for r in 0..m {
         let row = &a[r * n..(r + 1) * n];
@@ -19,7 +19,7 @@ pub(crate) fn add_ata(a: &[f64], m: usize, n: usize, out: &mut [f64]) {
 }
 
 /// `out (na×nb, row-major) += Aᵀ B` for row-major `A: m × na`, `B: m × nb`.
-#[inline]
+#[inline(always)]
 pub(crate) fn add_atb(a: &[f64], na: usize, b: &[f64], nb: usize, m: usize, out: &mut [f64]) {
     for r in 0..m {
         let ra = &a[r * na..(r + 1) * na];
@@ -35,7 +35,7 @@ pub(crate) fn add_atb(a: &[f64], na: usize, b: &[f64], nb: usize, m: usize, out:
 }
 
 /// `out (n) += Aᵀ v` for row-major `A: m × n`.
-#[inline]
+#[inline(always)]
 pub(crate) fn add_atv(a: &[f64], m: usize, n: usize, v: &[f64], out: &mut [f64]) {
     for r in 0..m {
         let vr = v[r];
@@ -47,7 +47,7 @@ pub(crate) fn add_atv(a: &[f64], m: usize, n: usize, v: &[f64], out: &mut [f64])
 }
 
 /// `out (m) += A v` for row-major `A: m × n`.
-#[inline]
+#[inline(always)]
 pub(crate) fn add_av(a: &[f64], m: usize, n: usize, v: &[f64], out: &mut [f64]) {
     for r in 0..m {
         let row = &a[r * n..(r + 1) * n];
@@ -56,6 +56,38 @@ pub(crate) fn add_av(a: &[f64], m: usize, n: usize, v: &[f64], out: &mut [f64]) 
             s += row[q] * v[q];
         }
         out[r] += s;
+    }
+}
+
+/// `out (r×c) −= Aᵀ B` for row-major `A: k × r`, `B: k × c` (rows of `out` are AXPYs over
+/// the contiguous rows of `B`, which vectorise).
+#[inline(always)]
+pub(crate) fn sub_atb(a: &[f64], b: &[f64], r: usize, c: usize, k: usize, out: &mut [f64]) {
+    let (a, b, out) = (&a[..k * r], &b[..k * c], &mut out[..r * c]);
+    for q in 0..k {
+        let bq = &b[q * c..(q + 1) * c];
+        for i in 0..r {
+            let aqi = a[q * r + i];
+            let oi = &mut out[i * c..(i + 1) * c];
+            for j in 0..c {
+                oi[j] -= aqi * bq[j];
+            }
+        }
+    }
+}
+
+/// `out (r×c) = A B` for row-major `A: r × k`, `B: k × c`.
+#[inline(always)]
+pub(crate) fn set_ab(a: &[f64], b: &[f64], r: usize, c: usize, k: usize, out: &mut [f64]) {
+    let (a, b, out) = (&a[..r * k], &b[..k * c], &mut out[..r * c]);
+    out.fill(0.0);
+    for i in 0..r {
+        for q in 0..k {
+            let aiq = a[i * k + q];
+            for j in 0..c {
+                out[i * c + j] += aiq * b[q * c + j];
+            }
+        }
     }
 }
 

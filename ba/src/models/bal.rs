@@ -39,7 +39,7 @@ pub struct BalProblem {
 use std::sync::Arc;
 
 use nalgebra::{Matrix2, Matrix2x3, Vector3};
-use orient_ins::{exp_so3, left_jacobian_so3, skew};
+use orient_ins::{exp_and_left_jacobian_so3, exp_so3, skew};
 
 use crate::error::{BaError, EvalError};
 use crate::manifold::Euclidean;
@@ -77,7 +77,7 @@ impl Residual for SnavelyReprojection {
     ) -> Result<(), EvalError> {
         let (cam, x) = (parameters[0], parameters[1]);
         let phi = Vector3::new(cam[0], cam[1], cam[2]);
-        let rot = exp_so3(&phi);
+        let (rot, left_jacobian) = exp_and_left_jacobian_so3(&phi);
         let point = Vector3::new(x[0], x[1], x[2]);
         let rotated = rot * point;
         let p_cam = rotated + Vector3::new(cam[3], cam[4], cam[5]);
@@ -114,7 +114,7 @@ impl Residual for SnavelyReprojection {
         let dp_dp = Matrix2x3::new(-inv_z, 0.0, -px * inv_z, 0.0, -inv_z, -py * inv_z);
         let dpred_dpcam = dpred_dp * dp_dp;
         if let Some(jc) = jac[0].as_deref_mut() {
-            let d_phi = dpred_dpcam * (-skew(&rotated) * left_jacobian_so3(&phi));
+            let d_phi = dpred_dpcam * (-skew(&rotated) * left_jacobian);
             for i in 0..2 {
                 let row = &mut jc[i * 9..(i + 1) * 9];
                 for c in 0..3 {

@@ -1,0 +1,34 @@
+//! Shared helpers of the end-to-end tests.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// `../shared/data/<relative>` (or `$ORIENT_SHARED_DATA/<relative>`), or `None` after printing
+/// that the test is skipped. With `ORIENT_REQUIRE_SHARED_DATA=1` (set by `.ci/run`) a missing
+/// file is a failure instead.
+pub fn shared_data(relative: &str) -> Option<PathBuf> {
+    let root = std::env::var_os("ORIENT_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    let path = root.join(relative);
+    if path.is_file() {
+        return Some(path);
+    }
+    if std::env::var("ORIENT_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
+        panic!(
+            "{} not found and ORIENT_REQUIRE_SHARED_DATA=1: the shared data folder is required",
+            path.display()
+        );
+    }
+    eprintln!("skipped: {} not found", path.display());
+    None
+}
+
+/// A fresh scratch directory for one test.
+pub fn scratch_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("orient-test-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temporary directory");
+    dir
+}
