@@ -149,33 +149,45 @@ impl Summary {
     /// One line, as Ceres's `BriefReport`.
     pub fn brief_report(&self) -> String {
         format!(
-            "orient-ba: iterations {}, initial cost {:.6e}, final cost {:.6e}, termination {}",
+            "orient-ba: iterations {}, initial cost {}, final cost {}, termination {}",
             self.num_iterations(),
-            self.initial_cost,
-            self.final_cost,
+            sci(self.initial_cost, 6),
+            sci(self.final_cost, 6),
             self.termination
         )
     }
 
     /// The header of the iteration log printed by [`Summary::iteration_line`].
-    pub fn iteration_header() -> &'static str {
-        "iter      cost      cost_change  |gradient|   |step|    tr_ratio  tr_radius  ls_time  iter_time  total_time"
+    pub fn iteration_header() -> String {
+        format!(
+            "{:>4} {:>12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>10} {:>10}",
+            "iter",
+            "cost",
+            "cost_change",
+            "|gradient|",
+            "|step|",
+            "tr_ratio",
+            "tr_radius",
+            "ls_time",
+            "iter_time",
+            "total_time"
+        )
     }
 
     /// A Ceres-style progress line for one iteration.
     pub fn iteration_line(it: &IterationSummary) -> String {
         format!(
-            "{:4} {:.6e} {:>10.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>9.2e} {:>8.2e} {:>10.2e} {:>10.2e}{}",
+            "{:4} {:>12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>10} {:>10}{}",
             it.iteration,
-            it.cost,
-            it.cost_change,
-            it.gradient_max_norm,
-            it.step_norm,
-            it.relative_decrease,
-            it.trust_region_radius,
-            it.linear_solver_seconds,
-            it.iteration_seconds,
-            it.cumulative_seconds,
+            sci(it.cost, 6),
+            sci(it.cost_change, 2),
+            sci(it.gradient_max_norm, 2),
+            sci(it.step_norm, 2),
+            sci(it.relative_decrease, 2),
+            sci(it.trust_region_radius, 2),
+            sci(it.linear_solver_seconds, 2),
+            sci(it.iteration_seconds, 2),
+            sci(it.cumulative_seconds, 2),
             if it.iteration > 0 && !it.step_is_successful {
                 "  (rejected)"
             } else {
@@ -228,20 +240,22 @@ impl Summary {
         );
         let _ = writeln!(s, "{:<36}{:>12}", "Threads", self.num_threads);
         let _ = writeln!(s);
-        let _ = writeln!(s, "{:<36}{:>12.6e}", "Initial cost", self.initial_cost);
-        let _ = writeln!(s, "{:<36}{:>12.6e}", "Final cost", self.final_cost);
+        let _ = writeln!(s, "{:<36}{:>12}", "Initial cost", sci(self.initial_cost, 6));
+        let _ = writeln!(s, "{:<36}{:>12}", "Final cost", sci(self.final_cost, 6));
         let _ = writeln!(
             s,
-            "{:<36}{:>12.6e}",
+            "{:<36}{:>12}",
             "Change",
-            self.initial_cost - self.final_cost
+            sci(self.initial_cost - self.final_cost, 6)
         );
         if self.groups.len() > 1 {
             for g in &self.groups {
                 let _ = writeln!(
                     s,
-                    "  group {:<28}{:>12.6e}  ({} residual blocks)",
-                    g.name, g.cost, g.num_residual_blocks
+                    "  group {:<28}{:>12}  ({} residual blocks)",
+                    g.name,
+                    sci(g.cost, 6),
+                    g.num_residual_blocks
                 );
             }
         }
@@ -280,5 +294,34 @@ impl Summary {
         let _ = writeln!(s);
         let _ = writeln!(s, "Termination: {}", self.termination);
         s
+    }
+}
+
+/// `v` in C's `%.{digits}e` form (`8.508021e+05`), as Ceres prints.
+pub fn sci(v: f64, digits: usize) -> String {
+    let s = format!("{v:.digits$e}");
+    match s.split_once('e') {
+        Some((mantissa, exp)) => {
+            let (sign, digits) = match exp.strip_prefix('-') {
+                Some(d) => ('-', d),
+                None => ('+', exp),
+            };
+            format!("{mantissa}e{sign}{digits:0>2}")
+        }
+        None => s, // inf, NaN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sci;
+
+    #[test]
+    fn scientific_format_as_c() {
+        assert_eq!(sci(850802.1, 6), "8.508021e+05");
+        assert_eq!(sci(0.000123, 2), "1.23e-04");
+        assert_eq!(sci(0.0, 2), "0.00e+00");
+        assert_eq!(sci(-1.5e100, 1), "-1.5e+100");
+        assert_eq!(sci(f64::INFINITY, 2), "inf");
     }
 }

@@ -184,7 +184,7 @@ fn evaluate_block(
     }
     let rho = rb.loss.evaluate(s);
     let corrector = Corrector::new(s, rho);
-    if let Some(jac) = jac.as_deref_mut() {
+    if let Some(jac) = jac {
         let mut fo = 0;
         for sl in slots {
             if sl.jac_offset == NONE {

@@ -46,7 +46,7 @@ pub(crate) struct SparseSolver {
 
 pub(crate) enum ReducedSolver {
     Dense(DenseSolver),
-    Sparse(SparseSolver),
+    Sparse(Box<SparseSolver>),
 }
 
 /// Why the reduced system could not be factorised: a step to reject (raise the damping).
@@ -131,7 +131,7 @@ impl ReducedSolver {
                 ]);
                 let l_values = vec![0.0; symbolic.len_val()];
                 let values = vec![0.0; row_idx.len()];
-                Ok(Self::Sparse(SparseSolver {
+                Ok(Self::Sparse(Box::new(SparseSolver {
                     n,
                     col_ptr,
                     row_idx,
@@ -140,7 +140,7 @@ impl ReducedSolver {
                     symbolic,
                     l_values,
                     mem: MemBuffer::new(req),
-                }))
+                })))
             }
         }
     }

@@ -103,7 +103,7 @@ pub(crate) fn invert_spd(a: &mut [f64], n: usize, work: &mut [f64]) -> bool {
         for k in 0..j {
             d -= l[j * n + k] * l[j * n + k];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
