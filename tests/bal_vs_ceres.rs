@@ -3,8 +3,10 @@
 //! zero, as in COLMAP).
 //!
 //! The Ceres figures come from the peer harness (`benches/peers/bal_vs_ceres.sh FILE
-//! --ceres-only`, pycolmap 4.2.1 / Ceres 2.2.0, LM, function/gradient/parameter tolerance
-//! 1e-6/1e-10/1e-8, SPARSE_SCHUR); see BENCHMARKS.md.
+//! --ceres-only --formulation snavely`: pyceres 2.6 / Ceres 2.2.0 with our exact
+//! parametrization — 9-vector angle-axis cameras, points eliminated — LM, function / gradient /
+//! parameter tolerance 1e-6 / 1e-10 / 1e-8, SPARSE_SCHUR, 1 thread); see BENCHMARKS.md. The
+//! default pycolmap formulation (quaternion poses) reaches the same minimum to 1e-6.
 
 mod common;
 
@@ -79,6 +81,6 @@ fn dubrovnik_3_7_parses_and_runs() {
     ));
 }
 
-/// Ceres 2.2 final costs (SPARSE_SCHUR, 2 threads); see the module doc.
-const CERES_PROBLEM_49: f64 = 1.330848e4;
-const CERES_SHRINK_1800: f64 = f64::NAN;
+/// Ceres 2.2 final costs; see the module doc.
+const CERES_PROBLEM_49: f64 = 1.3308483706175e4;
+const CERES_SHRINK_1800: f64 = 2.9452424070881e3;

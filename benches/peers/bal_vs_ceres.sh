@@ -20,6 +20,7 @@ set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/../.." && pwd)"
 VENV="$ROOT/.venv-peers"
+export PYTHONDONTWRITEBYTECODE=1   # no __pycache__ in benches/peers
 # pycolmap 4.2.1 embeds Ceres 2.2.0 (the colmap formulation); pyceres 2.6 embeds its own
 # Ceres 2.2.0 (the snavely formulation). numpy as resolved for them in 2026.
 PINS=(pycolmap==4.2.1 pyceres==2.6 numpy==2.4.6)

@@ -38,7 +38,7 @@ GNU_TIME = os.environ.get("PEERS_GNU_TIME", "/usr/bin/time")   # set to "" to fo
 
 TIMED = ("wall_seconds", "solve_seconds", "process_seconds", "peak_rss_mib",
          "linear_solver_seconds", "residual_evaluation_seconds", "jacobian_evaluation_seconds",
-         "read_seconds", "setup_seconds")
+         "read_seconds", "setup_seconds", "others_cpu_share")
 FIXED = ("initial_cost", "final_cost", "iterations", "successful_iterations", "termination",
          "termination_reason", "num_residuals", "num_parameters", "threads", "linear_solver")
 
@@ -47,8 +47,21 @@ FIXED = ("initial_cost", "final_cost", "iterations", "successful_iterations", "t
 # running and measuring one process
 # ----------------------------------------------------------------------------------------
 
+def cpu_busy_seconds() -> float | None:
+    """System-wide busy CPU time so far (all CPUs), from /proc/stat."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = v[3] + (v[4] if len(v) > 4 else 0)
+    return (sum(v[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
 def run_measured(cmd: list[str], cwd: str) -> dict:
-    """Runs cmd; returns rc, stdout, stderr, elapsed seconds, peak RSS in KiB (or None)."""
+    """Runs cmd; returns rc, stdout, stderr, elapsed seconds, peak RSS in KiB (or None), and
+    the CPU time that other processes used meanwhile (others_cpu_seconds: system-wide busy
+    time minus the child's own user+system time; a noise indicator on a shared machine)."""
     res = {"cmd": cmd, "rc": None, "stdout": "", "stderr": "", "elapsed": None,
            "maxrss_kib": None, "error": None}
     use_time = bool(GNU_TIME) and os.access(GNU_TIME, os.X_OK)
@@ -60,6 +73,7 @@ def run_measured(cmd: list[str], cwd: str) -> dict:
         full = [GNU_TIME, "-v", "-o", tfile] + cmd
     out_f = tempfile.TemporaryFile()
     err_f = tempfile.TemporaryFile()
+    busy0 = cpu_busy_seconds()
     t0 = time.perf_counter()
     try:
         p = subprocess.Popen(full, cwd=cwd, stdout=out_f, stderr=err_f, stdin=subprocess.DEVNULL)
@@ -70,6 +84,9 @@ def run_measured(cmd: list[str], cwd: str) -> dict:
         return res
     _, status, ru = os.wait4(p.pid, 0)
     res["elapsed"] = time.perf_counter() - t0
+    busy1 = cpu_busy_seconds()
+    if busy0 is not None and busy1 is not None:
+        res["others_cpu_seconds"] = max(0.0, busy1 - busy0 - ru.ru_utime - ru.ru_stime)
     p.returncode = os.waitstatus_to_exitcode(status)
     res["rc"] = p.returncode
     out_f.seek(0)
@@ -147,6 +164,8 @@ def one_run(name: str, cmd: list[str]) -> tuple[dict | None, str | None, list[st
     rec["process_seconds"] = r["elapsed"]
     rec["peak_rss_mib"] = None if r["maxrss_kib"] is None else r["maxrss_kib"] / 1024.0
     rec["rss_source"] = r.get("rss_source")
+    if r.get("others_cpu_seconds") is not None and r["elapsed"]:
+        rec["others_cpu_share"] = r["others_cpu_seconds"] / (r["elapsed"] * (os.cpu_count() or 1))
     if r.get("rss_floor_kib") is not None:
         rec["rss_floor_mib"] = r["rss_floor_kib"] / 1024.0
     rec.pop("trace", None)
@@ -423,6 +442,13 @@ def main(argv=None) -> int:
             print("  (snavely formulation: residuals and Jacobians are evaluated in Python, so "
                   "Ceres's wall and solve times are not representative; its linear solver "
                   "time is)")
+    busy = [(n, max(s["others_cpu_share_all"])) for n, s in (("orient", ours), ("ceres", ceres))
+            if s and s.get("others_cpu_share_all")]
+    if busy:
+        print("other processes' share of the CPUs during the runs (max): "
+              + ", ".join(f"{n} {v:.0%}" for n, v in busy)
+              + ("  -- the machine was busy, times are suspect" if any(v > 0.1 for _, v in busy)
+                 else ""))
     for name, s in (("orient", ours), ("ceres", ceres)):
         if s and s.get("runs_disagree"):
             print(f"note: {name}'s runs disagree: " + "; ".join(

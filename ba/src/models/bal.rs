@@ -146,13 +146,16 @@ pub struct BalBlocks {
 }
 
 impl BalProblem {
-    /// Number of observations whose point is behind its camera (zeroed by the model).
+    /// Number of observations whose point is behind its camera (zeroed by the model);
+    /// observations with an index out of range are not counted.
     pub fn num_behind_camera(&self) -> usize {
         self.observations
             .iter()
             .filter(|o| {
-                let c = &self.cameras[o.camera];
-                let x = &self.points[o.point];
+                let (Some(c), Some(x)) = (self.cameras.get(o.camera), self.points.get(o.point))
+                else {
+                    return false;
+                };
                 let p = exp_so3(&Vector3::new(c[0], c[1], c[2])) * Vector3::new(x[0], x[1], x[2])
                     + Vector3::new(c[3], c[4], c[5]);
                 -p.z < f64::EPSILON
