@@ -1052,10 +1052,13 @@ mod tests {
         // A missing directory.
         let missing = dir.join("no-such-dir").join("x.bal");
         let e = write_bal(&missing, &small_problem()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("cannot write `{}`", missing.display())
+        );
         assert!(
-            e.to_string()
-                .starts_with(&format!("cannot write `{}`: ", missing.display())),
-            "{e}"
+            std::error::Error::source(&e).is_some(),
+            "the OS error is the source"
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -1068,10 +1071,13 @@ mod tests {
             matches!(&e, IoError::Open { path: p, .. } if p == path),
             "{e:?}"
         );
+        assert_eq!(
+            e.to_string(),
+            "cannot open `/nonexistent/orient/problem.bal`"
+        );
         assert!(
-            e.to_string()
-                .starts_with("cannot open `/nonexistent/orient/problem.bal`: "),
-            "{e}"
+            std::error::Error::source(&e).is_some(),
+            "the OS error is the source"
         );
     }
 

@@ -14,8 +14,9 @@ use thiserror::Error;
 /// {file}:{line}: field `{field}`: {message}
 /// ```
 ///
-/// The I/O variants include the operating system's message in their `Display` so that a plain
-/// `{}` is complete; the same error is also returned by [`std::error::Error::source`].
+/// The I/O variants name the file in their `Display` and return the operating system's error
+/// as [`std::error::Error::source`] (the CLI prints the chain: `cannot open `x`: No such file
+/// or directory`).
 #[derive(Debug, Error)]
 pub enum IoError {
     /// The file could not be opened for reading.
