@@ -37,7 +37,7 @@ pub use engine::Engine;
 pub use error::{BaError, EvalError};
 pub use gradient_check::{check_jacobians, JacobianCheck};
 pub use loss::RobustLoss;
-pub use manifold::{Euclidean, Manifold, So3Quaternion, So3RotationVector};
+pub use manifold::{Euclidean, Manifold, So3Quaternion, So3RotationVector, Subset};
 pub use options::{LinearSolverType, Options};
 pub use problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock, ResidualId};
 pub use residual::{JacobianSlots, Residual, MAX_BLOCKS_PER_RESIDUAL};

@@ -11,6 +11,7 @@
 //! | [`Euclidean`] | n | n | `x + δ` |
 //! | [`So3Quaternion`] | 4: `[w, x, y, z]`, unit | 3 | `q ⊗ q(Exp(δ))` (right perturbation) |
 //! | [`So3RotationVector`] | 3: φ | 3 | `Log(Exp(φ) · Exp(δ))` (right perturbation) |
+//! | [`Subset`] | n | n − #fixed | `x + Sδ`: only the free components move |
 //!
 //! The right perturbation means `δ` is a small rotation in the block's own ("from") frame:
 //! for `rot_a_from_b`, `rot_a_from_b ⊞ δ = rot_a_from_b · Exp(δ)` with δ in frame b.
@@ -115,6 +116,53 @@ impl Manifold for So3RotationVector {
     }
 }
 
+/// ℝⁿ with some components held constant: `x ⊞ δ = x + S δ`, where `S` (n × t) scatters the
+/// t free components (Ceres's `SubsetManifold`). This is how single parameters of a block are
+/// fixed (e.g. K3 of a camera while K1, K2 are estimated).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Subset {
+    size: usize,
+    /// Indices of the free components, ascending.
+    free: Vec<usize>,
+}
+
+impl Subset {
+    /// `size` components, those in `fixed` held constant. Out-of-range indices are ignored.
+    pub fn new(size: usize, fixed: &[usize]) -> Self {
+        Self {
+            size,
+            free: (0..size).filter(|i| !fixed.contains(i)).collect(),
+        }
+    }
+
+    /// Indices of the free components.
+    pub fn free(&self) -> &[usize] {
+        &self.free
+    }
+}
+
+impl Manifold for Subset {
+    fn ambient_size(&self) -> usize {
+        self.size
+    }
+    fn tangent_size(&self) -> usize {
+        self.free.len()
+    }
+    fn plus(&self, x: &[f64], delta: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(x);
+        for (&i, d) in self.free.iter().zip(delta) {
+            out[i] += d;
+        }
+    }
+    fn plus_jacobian(&self, _x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        let t = self.free.len();
+        for (k, &i) in self.free.iter().enumerate() {
+            out[i * t + k] = 1.0;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -155,6 +203,7 @@ mod tests {
         check_plus_jacobian(&So3Quaternion, &[q.w, q.i, q.j, q.k]);
         check_plus_jacobian(&So3RotationVector, &[0.3, -0.5, 1.2]);
         check_plus_jacobian(&So3RotationVector, &[0.0, 0.0, 0.0]);
+        check_plus_jacobian(&Subset::new(5, &[1, 3]), &[1.0, 2.0, 3.0, 4.0, 5.0]);
     }
 
     #[test]

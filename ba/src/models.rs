@@ -2,3 +2,4 @@
 //! frames and block order in its doc comment.
 
 pub mod bal;
+pub mod camera;

@@ -18,6 +18,7 @@
 pub mod rotation;
 
 pub use rotation::{
-    exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, right_jacobian_inv_so3,
+    exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, quaternion_rotate,
+    quaternion_rotate_jacobian, right_jacobian_inv_so3,
     right_jacobian_so3, skew,
 };

@@ -118,6 +118,27 @@ pub fn right_jacobian_inv_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * 0.5 + k * k * d
 }
 
+/// `R(q) v` for a Hamilton quaternion `q = [w, x, y, z]` with vector part `u`, by the
+/// polynomial `v + 2w (u × v) + 2 u × (u × v)` (the rotation for unit `q`).
+pub fn quaternion_rotate(q: &[f64; 4], v: &Vector3<f64>) -> Vector3<f64> {
+    let (w, u) = (q[0], Vector3::new(q[1], q[2], q[3]));
+    let uv = u.cross(v);
+    v + 2.0 * w * uv + 2.0 * u.cross(&uv)
+}
+
+/// `∂(R(q) v)/∂q` (3 × 4, columns w, x, y, z) of [`quaternion_rotate`]'s polynomial:
+/// `∂/∂w = 2 u × v`, `∂/∂u = −2w [v]× + 2((u·v) I + u vᵀ − 2 v uᵀ)`.
+pub fn quaternion_rotate_jacobian(q: &[f64; 4], v: &Vector3<f64>) -> nalgebra::Matrix3x4<f64> {
+    let (w, u) = (q[0], Vector3::new(q[1], q[2], q[3]));
+    let dw = 2.0 * u.cross(v);
+    let du = -2.0 * w * skew(v)
+        + 2.0 * (Matrix3::identity() * u.dot(v) + u * v.transpose() - 2.0 * v * u.transpose());
+    let mut j = nalgebra::Matrix3x4::zeros();
+    j.set_column(0, &dw);
+    j.fixed_view_mut::<3, 3>(0, 1).copy_from(&du);
+    j
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -199,5 +220,22 @@ mod tests {
         let v = Vector3::new(1.0, -2.0, 0.5);
         let w = Vector3::new(0.3, 0.7, -1.1);
         assert!((skew(&v) * w - v.cross(&w)).norm() < TOL);
+    }
+
+    #[test]
+    fn quaternion_rotation_and_its_jacobian() {
+        let uq = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -1.1, 0.7));
+        let q = [uq.w, uq.i, uq.j, uq.k];
+        let v = Vector3::new(1.5, -0.2, 0.8);
+        assert!((quaternion_rotate(&q, &v) - uq * v).norm() < TOL);
+        let j = quaternion_rotate_jacobian(&q, &v);
+        let h = 1e-6;
+        for k in 0..4 {
+            let (mut a, mut b) = (q, q);
+            a[k] += h;
+            b[k] -= h;
+            let numeric = (quaternion_rotate(&a, &v) - quaternion_rotate(&b, &v)) / (2.0 * h);
+            assert!((numeric - j.column(k)).norm() < 1e-8, "column {k}");
+        }
     }
 }

@@ -1,0 +1,311 @@
+//! The photogrammetric camera: Brown/Australis interior orientation and the image-point
+//! observation (collinearity with the "backward" distortion model).
+//!
+//! ## Frames and units
+//!
+//! * **Sensor frame** (`sensor`): mm on the image plane, origin at the outer corner of the
+//!   first pixel row and column (top-left), x right, y **down** — pixel coordinates times the
+//!   pixel pitch, with the pixel-centre convention of the reader (`x_mm = (col + 0.5)·pitch`
+//!   when integer coordinates are pixel centres). The principal point `(xp, yp)` is stated in
+//!   this frame, as DBAT and PhotoModeler report it.
+//! * **Image frame** (`img`): mm relative to the principal point, x right, y **up**:
+//!   `x̄ = x_s − xp`, `ȳ = −(y_s − yp)`.
+//! * **Camera frame** (`cam`): x right, y up, z towards the viewer; the camera looks along −z.
+//!
+//! ## Model (DESIGN.md §3)
+//!
+//! ```text
+//! r² = x̄² + ȳ²
+//! Δx = x̄(K1r² + K2r⁴ + K3r⁶) + P1(r² + 2x̄²) + 2P2x̄ȳ + B1x̄ + B2ȳ
+//! Δy = ȳ(K1r² + K2r⁴ + K3r⁶) + P2(r² + 2ȳ²) + 2P1x̄ȳ
+//! p  = rot_cam_from_map · (X − X0)
+//! x̄ + Δx = −c p_x / p_z,   ȳ + Δy = −c p_y / p_z
+//! ```
+//!
+//! K1 in mm⁻², K2 mm⁻⁴, K3 mm⁻⁶, P1, P2 in mm⁻¹, B1, B2 unitless. The residual is the
+//! backward form `(x̄ + Δx, ȳ + Δy) − (−c p_x/p_z, −c p_y/p_z)` in mm (DBAT's
+//! `res_euler_brown`), weighted by the image point's σ in mm.
+//!
+//! Note the y flip against DBAT's y-down formulation: with `ȳ_dbat = −ȳ`, DBAT's P2 is our
+//! −P2 and DBAT's B2 our −B2; all other parameters are the same numbers.
+
+use nalgebra::{Matrix2, Matrix2x3, Vector3};
+use orient_ins::{quaternion_rotate, quaternion_rotate_jacobian};
+
+use crate::error::EvalError;
+use crate::residual::{JacobianSlots, Residual};
+
+/// Index of each parameter in the interior-orientation block.
+pub mod io {
+    pub const C: usize = 0;
+    pub const XP: usize = 1;
+    pub const YP: usize = 2;
+    pub const K1: usize = 3;
+    pub const K2: usize = 4;
+    pub const K3: usize = 5;
+    pub const P1: usize = 6;
+    pub const P2: usize = 7;
+    pub const B1: usize = 8;
+    pub const B2: usize = 9;
+    /// Length of the block.
+    pub const SIZE: usize = 10;
+    /// Names, in block order, for reports.
+    pub const NAMES: [&str; SIZE] = ["c", "xp", "yp", "K1", "K2", "K3", "P1", "P2", "B1", "B2"];
+}
+
+/// Interior orientation in the block order of [`io`] (mm and the units of the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct InteriorOrientation(pub [f64; io::SIZE]);
+
+/// Image-frame coordinates `(x̄, ȳ)` of a sensor-frame point for principal point `(xp, yp)`.
+#[inline]
+pub fn sensor_to_image(sensor: [f64; 2], xp: f64, yp: f64) -> [f64; 2] {
+    [sensor[0] - xp, -(sensor[1] - yp)]
+}
+
+/// `(Δx, Δy)` and `∂(x̄ + Δx, ȳ + Δy)/∂(x̄, ȳ)` at image point `(x̄, ȳ)`.
+pub fn distortion(iop: &[f64], xy: [f64; 2]) -> ([f64; 2], Matrix2<f64>) {
+    let (x, y) = (xy[0], xy[1]);
+    let (k1, k2, k3) = (iop[io::K1], iop[io::K2], iop[io::K3]);
+    let (p1, p2, b1, b2) = (iop[io::P1], iop[io::P2], iop[io::B1], iop[io::B2]);
+    let r2 = x * x + y * y;
+    let radial = r2 * (k1 + r2 * (k2 + r2 * k3));
+    let dradial = 2.0 * (k1 + r2 * (2.0 * k2 + 3.0 * r2 * k3)); // ∂radial/∂(r²) · 2
+    let dx = x * radial + p1 * (r2 + 2.0 * x * x) + 2.0 * p2 * x * y + b1 * x + b2 * y;
+    let dy = y * radial + p2 * (r2 + 2.0 * y * y) + 2.0 * p1 * x * y;
+    let m = Matrix2::new(
+        1.0 + radial + x * x * dradial + 6.0 * p1 * x + 2.0 * p2 * y + b1,
+        x * y * dradial + 2.0 * p1 * y + 2.0 * p2 * x + b2,
+        x * y * dradial + 2.0 * p2 * x + 2.0 * p1 * y,
+        1.0 + radial + y * y * dradial + 6.0 * p2 * y + 2.0 * p1 * x,
+    );
+    ([dx, dy], m)
+}
+
+/// One measured image point in the sensor frame (mm), observed by one image.
+///
+/// Blocks, in order: interior orientation (10, [`io`]), `rot_cam_from_map` as a unit
+/// quaternion `[w, x, y, z]` (4), projection centre `X0` in map (3), object point `X` in map (3).
+/// Residual (2, mm): see the module doc. Fails to evaluate when the point is not in front of the
+/// camera (`p_z ≥ 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImagePoint {
+    pub sensor_mm: [f64; 2],
+}
+
+const IMAGE_POINT_BLOCKS: [usize; 4] = [io::SIZE, 4, 3, 3];
+
+impl Residual for ImagePoint {
+    fn num_residuals(&self) -> usize {
+        2
+    }
+
+    fn parameter_block_sizes(&self) -> &[usize] {
+        &IMAGE_POINT_BLOCKS
+    }
+
+    fn evaluate(
+        &self,
+        parameters: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<JacobianSlots<'_, '_>>,
+    ) -> Result<(), EvalError> {
+        let (iop, q, x0, x) = (parameters[0], parameters[1], parameters[2], parameters[3]);
+        let q = [q[0], q[1], q[2], q[3]];
+        let d = Vector3::new(x[0] - x0[0], x[1] - x0[1], x[2] - x0[2]);
+        let p = quaternion_rotate(&q, &d);
+        if p.z >= 0.0 || !p.z.is_finite() {
+            return Err(EvalError::new(format!(
+                "object point not in front of the camera (depth {:.6})",
+                -p.z
+            )));
+        }
+        let c = iop[io::C];
+        let inv_z = 1.0 / p.z;
+        let proj = [-c * p.x * inv_z, -c * p.y * inv_z];
+        let xy = sensor_to_image(self.sensor_mm, iop[io::XP], iop[io::YP]);
+        let (delta, m) = distortion(iop, xy);
+        residuals[0] = xy[0] + delta[0] - proj[0];
+        residuals[1] = xy[1] + delta[1] - proj[1];
+
+        let Some(jac) = jacobians else {
+            return Ok(());
+        };
+        // ∂r/∂p = −∂proj/∂p = c [1/p_z, 0, −p_x/p_z²; 0, 1/p_z, −p_y/p_z²].
+        let dr_dp = Matrix2x3::new(
+            c * inv_z,
+            0.0,
+            -c * p.x * inv_z * inv_z,
+            0.0,
+            c * inv_z,
+            -c * p.y * inv_z * inv_z,
+        );
+        if let Some(j) = jac[0].as_deref_mut() {
+            j.fill(0.0);
+            let (x_bar, y_bar) = (xy[0], xy[1]);
+            let r2 = x_bar * x_bar + y_bar * y_bar;
+            for i in 0..2 {
+                let row = &mut j[i * io::SIZE..(i + 1) * io::SIZE];
+                let coord = xy[i];
+                row[io::C] = [p.x, p.y][i] * inv_z;
+                row[io::XP] = -m[(i, 0)];
+                row[io::YP] = m[(i, 1)];
+                row[io::K1] = coord * r2;
+                row[io::K2] = coord * r2 * r2;
+                row[io::K3] = coord * r2 * r2 * r2;
+            }
+            j[io::P1] = r2 + 2.0 * xy[0] * xy[0];
+            j[io::P2] = 2.0 * xy[0] * xy[1];
+            j[io::B1] = xy[0];
+            j[io::B2] = xy[1];
+            j[io::SIZE + io::P1] = 2.0 * xy[0] * xy[1];
+            j[io::SIZE + io::P2] = r2 + 2.0 * xy[1] * xy[1];
+        }
+        if let Some(j) = jac[1].as_deref_mut() {
+            let jq = dr_dp * quaternion_rotate_jacobian(&q, &d);
+            for i in 0..2 {
+                for k in 0..4 {
+                    j[i * 4 + k] = jq[(i, k)];
+                }
+            }
+        }
+        let need_points = jac[2].is_some() || jac[3].is_some();
+        if need_points {
+            // ∂p/∂X = R(q): columns R e_k.
+            let mut dr_dx = Matrix2x3::zeros();
+            for k in 0..3 {
+                let mut e = Vector3::zeros();
+                e[k] = 1.0;
+                let col = dr_dp * quaternion_rotate(&q, &e);
+                dr_dx.set_column(k, &col);
+            }
+            if let Some(j) = jac[2].as_deref_mut() {
+                for i in 0..2 {
+                    for k in 0..3 {
+                        j[i * 3 + k] = -dr_dx[(i, k)];
+                    }
+                }
+            }
+            if let Some(j) = jac[3].as_deref_mut() {
+                for i in 0..2 {
+                    for k in 0..3 {
+                        j[i * 3 + k] = dr_dx[(i, k)];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A point observed directly in map coordinates (control point, prior on a projection centre):
+/// `r = X − X_obs` (3, map units). Weighted per axis with `ResidualBlock::with_sqrt_information`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointObservation {
+    pub observed: [f64; 3],
+}
+
+const POINT_BLOCKS: [usize; 1] = [3];
+
+impl Residual for PointObservation {
+    fn num_residuals(&self) -> usize {
+        3
+    }
+
+    fn parameter_block_sizes(&self) -> &[usize] {
+        &POINT_BLOCKS
+    }
+
+    fn evaluate(
+        &self,
+        parameters: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<JacobianSlots<'_, '_>>,
+    ) -> Result<(), EvalError> {
+        for i in 0..3 {
+            residuals[i] = parameters[0][i] - self.observed[i];
+        }
+        if let Some(jac) = jacobians {
+            if let Some(j) = jac[0].as_deref_mut() {
+                j.fill(0.0);
+                j[0] = 1.0;
+                j[4] = 1.0;
+                j[8] = 1.0;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check_jacobians;
+    use nalgebra::UnitQuaternion;
+
+    fn sample_iop() -> [f64; io::SIZE] {
+        [
+            7.46, 3.6, 2.6, 4.6e-3, -4.3e-5, 1e-6, 2e-4, -1e-4, 1e-4, -2e-4,
+        ]
+    }
+
+    #[test]
+    fn image_point_jacobians_match_central_differences() {
+        let q = UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 2.9));
+        let q = [q.w, q.i, q.j, q.k];
+        let x0 = [0.5, -1.0, 3.0];
+        for point in [[0.1, 0.2, 0.0], [1.0, 0.9, 0.3], [-0.4, 0.3, -0.2]] {
+            let res = ImagePoint {
+                sensor_mm: [1.2, 4.3],
+            };
+            let iop = sample_iop();
+            let check = check_jacobians(&res, &[&iop, &q, &x0, &point], 1e-7).unwrap();
+            assert!(check.max_relative_error < 1e-6, "{check:?}");
+        }
+    }
+
+    #[test]
+    fn a_projected_point_has_zero_residual() {
+        // Project a point with the forward model solved by fixed-point iteration, then check
+        // the backward residual vanishes.
+        let iop = sample_iop();
+        let q = UnitQuaternion::from_scaled_axis(Vector3::new(0.1, 0.2, -0.3));
+        let qa = [q.w, q.i, q.j, q.k];
+        let x0 = [0.0, 0.0, 2.0];
+        let point = [0.3, -0.2, 0.1];
+        let p = q * (Vector3::from_column_slice(&point) - Vector3::from_column_slice(&x0));
+        let ideal = [-iop[io::C] * p.x / p.z, -iop[io::C] * p.y / p.z];
+        let mut xy = ideal;
+        for _ in 0..50 {
+            let (d, _) = distortion(&iop, xy);
+            xy = [ideal[0] - d[0], ideal[1] - d[1]];
+        }
+        let sensor = [xy[0] + iop[io::XP], iop[io::YP] - xy[1]];
+        let res = ImagePoint { sensor_mm: sensor };
+        let mut r = [0.0; 2];
+        res.evaluate(&[&iop, &qa, &x0, &point], &mut r, None)
+            .unwrap();
+        assert!(r[0].abs() < 1e-12 && r[1].abs() < 1e-12, "{r:?}");
+    }
+
+    #[test]
+    fn behind_the_camera_is_an_evaluation_error() {
+        let res = ImagePoint {
+            sensor_mm: [1.0, 1.0],
+        };
+        let mut r = [0.0; 2];
+        let err = res
+            .evaluate(
+                &[
+                    &sample_iop(),
+                    &[1.0, 0.0, 0.0, 0.0],
+                    &[0.0; 3],
+                    &[0.0, 0.0, 1.0],
+                ],
+                &mut r,
+                None,
+            )
+            .unwrap_err();
+        assert!(err.to_string().contains("not in front"), "{err}");
+    }
+}
