@@ -32,4 +32,6 @@ pub enum BaError {
     InitialEvaluation { residual: usize, source: EvalError },
     #[error("linear solver: {0}")]
     LinearSolver(String),
+    #[error("not determinable: {0}")]
+    RankDeficient(String),
 }

@@ -20,6 +20,7 @@
 //! * Every reduction runs over fixed chunks in a fixed order, so results are identical for any
 //!   number of threads.
 
+pub mod covariance;
 pub mod error;
 pub mod gradient_check;
 pub mod loss;
@@ -33,6 +34,7 @@ pub mod summary;
 mod engine;
 mod solver;
 
+pub use covariance::{covariance, Covariance};
 pub use engine::Engine;
 pub use error::{BaError, EvalError};
 pub use gradient_check::{check_jacobians, JacobianCheck};

@@ -437,3 +437,75 @@ fn orient_testranges_like_scene() -> orient_ba::models::bal::BalProblem {
     }
     bal
 }
+
+#[test]
+fn covariance_matches_the_inverse_normal_matrix() {
+    use orient_ba::{covariance, models::bal::SnavelyReprojection};
+    let bal = orient_testranges_like_scene();
+    let (mut problem, blocks) = bal.build_problem().unwrap();
+    // Fix two cameras (removes the 7-parameter gauge freedom).
+    problem.set_block_state(blocks.cameras[0], BlockState::Fixed);
+    problem.set_block_state(blocks.cameras[1], BlockState::Fixed);
+    solve(&mut problem, &Options::default()).unwrap();
+    let q = covariance(&problem).unwrap();
+
+    // Independent: dense J of every free parameter by central differences, Q = (JᵀJ)⁻¹.
+    let free: Vec<_> = blocks.cameras[2..]
+        .iter()
+        .chain(&blocks.points)
+        .copied()
+        .collect();
+    let mut offsets = Vec::new();
+    let mut n = 0;
+    for &b in &free {
+        offsets.push(n);
+        n += problem.parameters(b).len();
+    }
+    let m = 2 * bal.observations.len();
+    let mut jac = nalgebra::DMatrix::zeros(m, n);
+    for (i, o) in bal.observations.iter().enumerate() {
+        let res = SnavelyReprojection {
+            observed: [o.x, o.y],
+        };
+        let cam = problem.parameters(blocks.cameras[o.camera]).to_vec();
+        let pt = problem.parameters(blocks.points[o.point]).to_vec();
+        let mut jc = [0.0; 18];
+        let mut jp = [0.0; 6];
+        let mut r = [0.0; 2];
+        res.evaluate(
+            &[&cam, &pt],
+            &mut r,
+            Some(&mut [Some(&mut jc[..]), Some(&mut jp[..])]),
+        )
+        .unwrap();
+        if o.camera >= 2 {
+            let off = offsets[o.camera - 2];
+            for a in 0..2 {
+                for k in 0..9 {
+                    jac[(2 * i + a, off + k)] = jc[a * 9 + k];
+                }
+            }
+        }
+        let off = offsets[bal.cameras.len() - 2 + o.point];
+        for a in 0..2 {
+            for k in 0..3 {
+                jac[(2 * i + a, off + k)] = jp[a * 3 + k];
+            }
+        }
+    }
+    let dense = (jac.transpose() * &jac).try_inverse().unwrap();
+    for (k, &b) in free.iter().enumerate() {
+        let got = q.block(b).unwrap();
+        let t = got.nrows();
+        let want = dense.view((offsets[k], offsets[k]), (t, t));
+        let rel = (&got - want).norm() / want.norm();
+        assert!(rel < 1e-6, "block {k}: relative difference {rel:.2e}");
+    }
+    let cross = q.cross(free[0], free[1]).unwrap();
+    let want = dense.view((offsets[0], offsets[1]), (9, 9));
+    assert!((&cross - want).norm() / want.norm() < 1e-6);
+    assert!(
+        q.block(blocks.cameras[0]).is_none(),
+        "fixed blocks have no cofactor"
+    );
+}

@@ -382,6 +382,47 @@ impl Schur {
         true
     }
 
+    /// `Cov(δe_k) = V⁻¹ + Σ_c Σ_c' Yᵀ_c C_cc' Y_c'` (t_e × t_e, row-major, into `out`) for
+    /// eliminated block k, given the reduced covariance `C = S⁻¹` (column-major n × n), after a
+    /// [`Schur::reduce`] with zero damping.
+    pub(crate) fn eliminated_covariance(
+        &self,
+        layout: &Layout,
+        k: usize,
+        reduced_covariance: &[f64],
+        out: &mut [f64],
+    ) {
+        let n = layout.num_reduced;
+        let te = layout.blocks[layout.eliminated_blocks[k]].tangent;
+        out[..te * te]
+            .copy_from_slice(&self.v_inverse[self.v_offset[k]..self.v_offset[k] + te * te]);
+        let ws = self.e_w_ptr[k]..self.e_w_ptr[k + 1];
+        for wi in ws.clone() {
+            let ci = &layout.blocks[layout.reduced_blocks[self.w_reduced[wi]]];
+            let yi = &self.y_values[self.w_offset[wi]..self.w_offset[wi] + te * ci.tangent];
+            for wj in ws.clone() {
+                let cj = &layout.blocks[layout.reduced_blocks[self.w_reduced[wj]]];
+                let yj = &self.y_values[self.w_offset[wj]..self.w_offset[wj] + te * cj.tangent];
+                // out[a][b] += Σ_{r,s} Yt_i[a][r] C[ci+r][cj+s] Yt_j[b][s]
+                for a in 0..te {
+                    for b in 0..te {
+                        let mut acc = 0.0;
+                        for r in 0..ci.tangent {
+                            let mut inner = 0.0;
+                            for s_ in 0..cj.tangent {
+                                inner += reduced_covariance
+                                    [(cj.tangent_offset + s_) * n + ci.tangent_offset + r]
+                                    * yj[b * cj.tangent + s_];
+                            }
+                            acc += yi[a * ci.tangent + r] * inner;
+                        }
+                        out[a * te + b] += acc;
+                    }
+                }
+            }
+        }
+    }
+
     /// `δe = V⁻¹(−g_e − Σ_c W_ceᵀ δc)` for every eliminated block, given `δc` in
     /// `step[..num_reduced]`; writes `step[num_reduced..]`.
     pub(crate) fn back_substitute(&self, layout: &Layout, gradient: &[f64], step: &mut [f64]) {

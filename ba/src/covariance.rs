@@ -1,0 +1,116 @@
+//! [`covariance`]: the cofactor matrix `Q = (JᵀWᵀWJ)⁻¹` of the estimated parameters at their
+//! current values, as the blocks a report needs.
+//!
+//! `Q` is computed through the Schur complement without damping: the reduced (camera) part is
+//! `S⁻¹` (all of it, by n solves with the Cholesky factor), the eliminated (point) blocks are
+//! `V⁻¹ + V⁻¹Wᵀ S⁻¹ W V⁻¹`. The covariance of the estimates is `σ0² Q`; σ0 is the caller's
+//! (a posteriori, `σ0² = 2·cost / redundancy`). Blocks are in the tangent space: for a
+//! rotation, 3 × 3 in rad² about the axes of the right perturbation; for a [`crate::Subset`]
+//! block, only its free components.
+
+use std::collections::BTreeMap;
+
+use nalgebra::DMatrix;
+
+use crate::engine::Engine;
+use crate::error::BaError;
+use crate::options::LinearSolverType;
+use crate::problem::{BlockId, BlockState, Problem};
+
+/// Cofactor blocks of the estimated parameters (see the module doc).
+#[derive(Debug, Clone)]
+pub struct Covariance {
+    /// Column-major `n × n` cofactor of the reduced (free) blocks.
+    reduced: Vec<f64>,
+    n: usize,
+    /// Free block → (offset, size) in `reduced`.
+    reduced_index: BTreeMap<BlockId, (usize, usize)>,
+    /// Eliminated block → its row-major `t × t` cofactor.
+    eliminated: BTreeMap<BlockId, DMatrix<f64>>,
+}
+
+impl Covariance {
+    /// The cofactor block of one estimated parameter block, `None` for fixed blocks.
+    pub fn block(&self, id: BlockId) -> Option<DMatrix<f64>> {
+        if let Some(m) = self.eliminated.get(&id) {
+            return Some(m.clone());
+        }
+        self.cross(id, id)
+    }
+
+    /// The cross cofactor between two free blocks (rows of `a`, columns of `b`).
+    pub fn cross(&self, a: BlockId, b: BlockId) -> Option<DMatrix<f64>> {
+        let &(oa, ta) = self.reduced_index.get(&a)?;
+        let &(ob, tb) = self.reduced_index.get(&b)?;
+        Some(DMatrix::from_fn(ta, tb, |i, j| {
+            self.reduced[(ob + j) * self.n + oa + i]
+        }))
+    }
+}
+
+/// The cofactor matrix of `problem`'s estimated blocks at their current values. Fails with
+/// [`BaError::RankDeficient`] when the normal equations are singular (a datum defect or
+/// parameters the observations do not determine).
+pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
+    let mut engine = Engine::new(problem, LinearSolverType::DenseSchur, usize::MAX)?;
+    engine
+        .linearize()
+        .map_err(|(residual, source)| BaError::InitialEvaluation { residual, source })?;
+    engine.damping.fill(0.0);
+    if !engine.reduce() {
+        return Err(BaError::RankDeficient(
+            "an eliminated block (object point) is not determined by its observations".into(),
+        ));
+    }
+    if !engine.factorize() {
+        return Err(BaError::RankDeficient(
+            "the reduced normal matrix is singular: datum defect or parameters that the \
+             observations do not determine"
+                .into(),
+        ));
+    }
+    let layout = &engine.layout;
+    let n = layout.num_reduced;
+    let mut reduced = vec![0.0; n * n];
+    let mut column = vec![0.0; n];
+    for j in 0..n {
+        column.fill(0.0);
+        column[j] = 1.0;
+        engine.linear.solve_in_place(&mut column);
+        reduced[j * n..(j + 1) * n].copy_from_slice(&column);
+    }
+    let mut eliminated = BTreeMap::new();
+    let mut buf = vec![0.0; crate::engine::schur::MAX_ELIMINATED_TANGENT.pow(2)];
+    for (k, &bi) in layout.eliminated_blocks.iter().enumerate() {
+        let b = &layout.blocks[bi];
+        engine
+            .schur
+            .eliminated_covariance(layout, k, &reduced, &mut buf);
+        let s = &engine.scale[b.tangent_offset..b.tangent_offset + b.tangent];
+        let t = b.tangent;
+        eliminated.insert(
+            BlockId(bi),
+            DMatrix::from_fn(t, t, |i, j| buf[i * t + j] * s[i] * s[j]),
+        );
+    }
+    // Undo the Jacobi scaling: Q = diag(s) Q̃ diag(s).
+    let scale = &engine.scale[..n];
+    for j in 0..n {
+        for i in 0..n {
+            reduced[j * n + i] *= scale[i] * scale[j];
+        }
+    }
+    let reduced_index = layout
+        .blocks
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.state == BlockState::Free)
+        .map(|(i, b)| (BlockId(i), (b.tangent_offset, b.tangent)))
+        .collect();
+    Ok(Covariance {
+        reduced,
+        n,
+        reduced_index,
+        eliminated,
+    })
+}
