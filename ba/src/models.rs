@@ -3,3 +3,4 @@
 
 pub mod bal;
 pub mod camera;
+pub mod network;

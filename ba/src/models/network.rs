@@ -1,0 +1,535 @@
+//! The block builder: a photogrammetric network (cameras, images, object points, image
+//! observations, control) turned into a [`Problem`], adjusted, and summarised with the
+//! statistics a calibration or triangulation report needs.
+//!
+//! Parameter blocks: per camera its interior orientation ([`io`], a [`Subset`] manifold so
+//! every parameter is individually free or fixed); per image `rot_cam_from_map` (unit
+//! quaternion, [`So3Quaternion`]) and the projection centre `X0`; per object point `X`
+//! (eliminated by the Schur complement). Observations: [`ImagePoint`] per measurement
+//! (σ in mm), [`PointObservation`] for weighted control (σ per axis). Fixed control points
+//! are fixed blocks; check points are never adjusted (they are intersected afterwards by
+//! the caller from the adjusted orientations).
+//!
+//! σ0² = vᵀPv / r with the redundancy `r = #observations − #unknowns` (a datum by fixed
+//! control; free networks are a later step).
+
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, Point3, UnitQuaternion};
+
+use super::camera::{io, ImagePoint, PointObservation};
+use crate::covariance::{covariance, Covariance};
+use crate::error::BaError;
+use crate::manifold::{Euclidean, So3Quaternion, Subset};
+use crate::options::Options;
+use crate::problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock};
+use crate::solver::solve;
+use crate::summary::Summary;
+
+/// A camera: interior orientation, which parameters are estimated, and the sensor geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    pub name: String,
+    /// Interior orientation in [`io`] order.
+    pub iop: [f64; io::SIZE],
+    /// Which parameters are estimated, in [`io`] order.
+    pub estimate: [bool; io::SIZE],
+    /// Pixel pitch (mm) in x and y, to report residuals in pixels.
+    pub pixel_mm: [f64; 2],
+}
+
+/// An image: its camera and exterior orientation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    pub name: String,
+    pub camera: usize,
+    pub rot_cam_from_map: UnitQuaternion<f64>,
+    pub centre_in_map: Point3<f64>,
+}
+
+/// How an object point enters the adjustment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PointKind {
+    /// Unknown (tie point).
+    Tie,
+    /// Control point held at its coordinates.
+    ControlFixed,
+    /// Control point observed with σ per axis (map units).
+    ControlWeighted { sigma: [f64; 3] },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectPoint {
+    pub id: u64,
+    pub position: Point3<f64>,
+    /// The observed (reference) coordinates of a control point; equal to the initial position
+    /// unless the caller says otherwise.
+    pub reference: Point3<f64>,
+    pub kind: PointKind,
+}
+
+/// One measured image point: sensor-frame mm (see [`super::camera`]) and σ in mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    pub image: usize,
+    pub point: usize,
+    pub sensor_mm: [f64; 2],
+    pub sigma_mm: f64,
+}
+
+/// The whole network.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Network {
+    pub cameras: Vec<Camera>,
+    pub images: Vec<Image>,
+    pub points: Vec<ObjectPoint>,
+    pub observations: Vec<Observation>,
+}
+
+/// Where each part of the network sits in the [`Problem`].
+#[derive(Debug, Clone)]
+pub struct NetworkBlocks {
+    pub cameras: Vec<BlockId>,
+    pub rotations: Vec<BlockId>,
+    pub centres: Vec<BlockId>,
+    pub points: Vec<BlockId>,
+    pub image_group: GroupId,
+    pub control_group: GroupId,
+}
+
+/// Standard deviations and statistics after an adjustment.
+#[derive(Debug, Clone)]
+pub struct AdjustmentResult {
+    pub summary: Summary,
+    /// Number of observation components (2 per image point, 3 per weighted control point).
+    pub num_observations: usize,
+    /// Number of estimated parameters (tangent dimension).
+    pub num_unknowns: usize,
+    pub redundancy: usize,
+    /// A posteriori σ0 (unitless: residuals over their a priori σ).
+    pub sigma0: f64,
+    /// σ0 of the image observations and of the control observations.
+    pub sigma0_image: f64,
+    pub sigma0_control: Option<f64>,
+    /// Per camera: σ of each [`io`] parameter (`None` when fixed) and the correlation matrix of
+    /// the estimated ones (in the order of [`AdjustmentResult::estimated_io`]).
+    pub camera_sigma: Vec<[Option<f64>; io::SIZE]>,
+    pub camera_correlation: Vec<DMatrix<f64>>,
+    pub estimated_io: Vec<Vec<usize>>,
+    /// Per image: σ of the rotation (rad, about the cam axes of the right perturbation) and of
+    /// the projection centre (map units).
+    pub image_sigma: Vec<([f64; 3], [f64; 3])>,
+    /// Per object point: σ of X, Y, Z (`None` for fixed control).
+    pub point_sigma: Vec<Option<[f64; 3]>>,
+    /// Per observation: residual (mm, image frame x right / y up).
+    pub residuals_mm: Vec<[f64; 2]>,
+    /// RMS of the image residuals in mm (per coordinate).
+    pub image_rms_mm: f64,
+}
+
+/// `v` is a finite number > 0 (a valid σ).
+fn is_positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+impl Network {
+    /// Builds the least-squares problem. Errors name the offending image, point or camera.
+    pub fn build(&self) -> Result<(Problem, NetworkBlocks), BaError> {
+        let mut problem = Problem::new();
+        let image_group = problem.add_group("image points");
+        let control_group = problem.add_group("control points");
+        let mut cameras = Vec::with_capacity(self.cameras.len());
+        for cam in &self.cameras {
+            let fixed: Vec<usize> = (0..io::SIZE).filter(|&i| !cam.estimate[i]).collect();
+            let id = problem
+                .add_parameter_block_on(&cam.iop, Arc::new(Subset::new(io::SIZE, &fixed)))?;
+            if fixed.len() == io::SIZE {
+                problem.set_block_state(id, BlockState::Fixed);
+            }
+            cameras.push(id);
+        }
+        let (mut rotations, mut centres) = (Vec::new(), Vec::new());
+        for (i, im) in self.images.iter().enumerate() {
+            if im.camera >= self.cameras.len() {
+                return Err(BaError::ParameterBlock {
+                    block: i,
+                    message: format!(
+                        "image `{}` refers to camera {} that does not exist",
+                        im.name, im.camera
+                    ),
+                });
+            }
+            let q = im.rot_cam_from_map.into_inner();
+            rotations.push(
+                problem.add_parameter_block_on(&[q.w, q.i, q.j, q.k], Arc::new(So3Quaternion))?,
+            );
+            centres.push(problem.add_parameter_block_on(
+                im.centre_in_map.coords.as_slice(),
+                Arc::new(Euclidean(3)),
+            )?);
+        }
+        let mut points = Vec::with_capacity(self.points.len());
+        for p in &self.points {
+            let id = problem
+                .add_parameter_block_on(p.position.coords.as_slice(), Arc::new(Euclidean(3)))?;
+            match p.kind {
+                PointKind::ControlFixed => problem.set_block_state(id, BlockState::Fixed),
+                PointKind::Tie => problem.set_block_state(id, BlockState::Eliminated),
+                PointKind::ControlWeighted { sigma } => {
+                    problem.set_block_state(id, BlockState::Eliminated);
+                    if sigma.iter().any(|&s| !is_positive(s)) {
+                        return Err(BaError::ParameterBlock {
+                            block: points.len(),
+                            message: format!(
+                                "control point {}: σ must be > 0, got {sigma:?}",
+                                p.id
+                            ),
+                        });
+                    }
+                    let w = vec![
+                        1.0 / sigma[0],
+                        0.0,
+                        0.0,
+                        0.0,
+                        1.0 / sigma[1],
+                        0.0,
+                        0.0,
+                        0.0,
+                        1.0 / sigma[2],
+                    ];
+                    problem.add_residual_block(
+                        ResidualBlock::new(
+                            PointObservation {
+                                observed: p.reference.coords.into(),
+                            },
+                            &[id],
+                        )
+                        .with_sqrt_information(w)
+                        .in_group(control_group),
+                    )?;
+                }
+            }
+            points.push(id);
+        }
+        for (k, o) in self.observations.iter().enumerate() {
+            let (Some(im), Some(&pt)) = (self.images.get(o.image), points.get(o.point)) else {
+                return Err(BaError::ResidualBlock {
+                    residual: k,
+                    message: format!(
+                        "observation {k} refers to image {} / point {} that do not exist",
+                        o.image, o.point
+                    ),
+                });
+            };
+            if !is_positive(o.sigma_mm) {
+                return Err(BaError::ResidualBlock {
+                    residual: k,
+                    message: format!("observation {k}: σ must be > 0, got {}", o.sigma_mm),
+                });
+            }
+            problem.add_residual_block(
+                ResidualBlock::new(
+                    ImagePoint {
+                        sensor_mm: o.sensor_mm,
+                    },
+                    &[cameras[im.camera], rotations[o.image], centres[o.image], pt],
+                )
+                .with_sigma(o.sigma_mm)
+                .in_group(image_group),
+            )?;
+        }
+        Ok((
+            problem,
+            NetworkBlocks {
+                cameras,
+                rotations,
+                centres,
+                points,
+                image_group,
+                control_group,
+            },
+        ))
+    }
+
+    /// Copies the estimates of a solved problem into the network.
+    pub fn update_from(&mut self, problem: &Problem, blocks: &NetworkBlocks) {
+        for (cam, &id) in self.cameras.iter_mut().zip(&blocks.cameras) {
+            cam.iop.copy_from_slice(problem.parameters(id));
+        }
+        for (k, im) in self.images.iter_mut().enumerate() {
+            let q = problem.parameters(blocks.rotations[k]);
+            im.rot_cam_from_map =
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+            let c = problem.parameters(blocks.centres[k]);
+            im.centre_in_map = Point3::new(c[0], c[1], c[2]);
+        }
+        for (p, &id) in self.points.iter_mut().zip(&blocks.points) {
+            let v = problem.parameters(id);
+            p.position = Point3::new(v[0], v[1], v[2]);
+        }
+    }
+
+    /// Adjusts the network in place and returns its statistics.
+    pub fn adjust(&mut self, options: &Options) -> Result<AdjustmentResult, BaError> {
+        let (mut problem, blocks) = self.build()?;
+        let summary = solve(&mut problem, options)?;
+        self.update_from(&problem, &blocks);
+        let q = covariance(&problem)?;
+        Ok(self.statistics(&problem, &blocks, summary, &q))
+    }
+
+    fn statistics(
+        &self,
+        problem: &Problem,
+        blocks: &NetworkBlocks,
+        summary: Summary,
+        q: &Covariance,
+    ) -> AdjustmentResult {
+        let group_cost = |g: GroupId| {
+            summary
+                .groups
+                .iter()
+                .find(|c| c.name == problem.group_name(g))
+                .map(|c| (c.cost, c.num_residuals))
+        };
+        let (image_cost, image_n) = group_cost(blocks.image_group).unwrap_or((0.0, 0));
+        let (control_cost, control_n) = group_cost(blocks.control_group).unwrap_or((0.0, 0));
+        let num_observations = image_n + control_n;
+        let num_unknowns = summary.num_effective_parameters;
+        let redundancy = num_observations.saturating_sub(num_unknowns);
+        let total = 2.0 * (image_cost + control_cost);
+        let sigma0 = if redundancy > 0 {
+            (total / redundancy as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        // Group σ0 as RMS of the normalised residuals (each group's share of vᵀPv over its count
+        // scaled by the global redundancy ratio).
+        let ratio = redundancy as f64 / num_observations.max(1) as f64;
+        let sigma0_image = (2.0 * image_cost / (image_n as f64 * ratio)).sqrt();
+        let sigma0_control =
+            (control_n > 0).then(|| (2.0 * control_cost / (control_n as f64 * ratio)).sqrt());
+        let s2 = sigma0 * sigma0;
+
+        let mut camera_sigma = Vec::new();
+        let mut camera_correlation = Vec::new();
+        let mut estimated_io = Vec::new();
+        for (cam, &id) in self.cameras.iter().zip(&blocks.cameras) {
+            let free: Vec<usize> = (0..io::SIZE).filter(|&i| cam.estimate[i]).collect();
+            let mut sig = [None; io::SIZE];
+            let mut corr = DMatrix::zeros(free.len(), free.len());
+            if let Some(c) = q.block(id) {
+                for (a, &i) in free.iter().enumerate() {
+                    sig[i] = Some((s2 * c[(a, a)]).sqrt());
+                    for b in 0..free.len() {
+                        corr[(a, b)] = c[(a, b)] / (c[(a, a)] * c[(b, b)]).sqrt();
+                    }
+                }
+            }
+            camera_sigma.push(sig);
+            camera_correlation.push(corr);
+            estimated_io.push(free);
+        }
+        let diag3 = |m: Option<DMatrix<f64>>| {
+            m.map(|m| {
+                [
+                    (s2 * m[(0, 0)]).sqrt(),
+                    (s2 * m[(1, 1)]).sqrt(),
+                    (s2 * m[(2, 2)]).sqrt(),
+                ]
+            })
+        };
+        let image_sigma = (0..self.images.len())
+            .map(|k| {
+                (
+                    diag3(q.block(blocks.rotations[k])).unwrap_or([0.0; 3]),
+                    diag3(q.block(blocks.centres[k])).unwrap_or([0.0; 3]),
+                )
+            })
+            .collect();
+        let point_sigma = blocks.points.iter().map(|&id| diag3(q.block(id))).collect();
+
+        let mut residuals_mm = Vec::with_capacity(self.observations.len());
+        let mut sum2 = 0.0;
+        for o in &self.observations {
+            let im = &self.images[o.image];
+            let res = ImagePoint {
+                sensor_mm: o.sensor_mm,
+            };
+            let qv = im.rot_cam_from_map.into_inner();
+            let mut r = [0.0; 2];
+            let ok = crate::residual::Residual::evaluate(
+                &res,
+                &[
+                    &self.cameras[im.camera].iop,
+                    &[qv.w, qv.i, qv.j, qv.k],
+                    im.centre_in_map.coords.as_slice(),
+                    self.points[o.point].position.coords.as_slice(),
+                ],
+                &mut r,
+                None,
+            );
+            if ok.is_err() {
+                r = [f64::NAN; 2];
+            }
+            sum2 += r[0] * r[0] + r[1] * r[1];
+            residuals_mm.push(r);
+        }
+        let image_rms_mm = (sum2 / (2.0 * self.observations.len().max(1) as f64)).sqrt();
+        AdjustmentResult {
+            summary,
+            num_observations,
+            num_unknowns,
+            redundancy,
+            sigma0,
+            sigma0_image,
+            sigma0_control,
+            camera_sigma,
+            camera_correlation,
+            estimated_io,
+            image_sigma,
+            point_sigma,
+            residuals_mm,
+            image_rms_mm,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::camera::{distortion, io};
+    use nalgebra::{Matrix3, Vector3};
+
+    /// A convergent network: 12 images on a ring (alternately rolled 90°) looking at a 3D field
+    /// of 80 points; observations generated with the forward model and ±σ pseudo-noise.
+    fn synthetic(sigma_mm: f64) -> (Network, Network) {
+        let truth_iop = [8.0, 3.6, 2.7, 3e-3, -2e-5, 0.0, 1e-4, -5e-5, 0.0, 0.0];
+        let mut truth = Network {
+            cameras: vec![Camera {
+                name: "test".into(),
+                iop: truth_iop,
+                estimate: [
+                    true, true, true, true, true, false, true, true, false, false,
+                ],
+                pixel_mm: [0.0032, 0.0032],
+            }],
+            ..Network::default()
+        };
+        for k in 0..80u64 {
+            let f = k as f64;
+            let position = Point3::new((0.77 * f).sin(), (1.31 * f).cos(), 0.3 * (0.53 * f).sin());
+            let kind = if k < 4 {
+                PointKind::ControlFixed
+            } else {
+                PointKind::Tie
+            };
+            truth.points.push(ObjectPoint {
+                id: k,
+                position,
+                reference: position,
+                kind,
+            });
+        }
+        for i in 0..12 {
+            let a = i as f64 * std::f64::consts::TAU / 12.0;
+            let centre = Vector3::new(3.0 * a.cos(), 3.0 * a.sin(), 2.0);
+            let z = centre.normalize(); // cam z points from the target to the camera
+            let x = Vector3::z().cross(&z).normalize();
+            let y = z.cross(&x);
+            let mut rot = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+            if i % 2 == 1 {
+                rot = Matrix3::new(0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0) * rot;
+            }
+            truth.images.push(Image {
+                name: format!("im{i}"),
+                camera: 0,
+                rot_cam_from_map: UnitQuaternion::from_matrix(&rot),
+                centre_in_map: Point3::from(centre),
+            });
+        }
+        for (i, im) in truth.images.iter().enumerate() {
+            for (j, p) in truth.points.iter().enumerate() {
+                let pc = im.rot_cam_from_map * (p.position - im.centre_in_map);
+                let ideal = [-truth_iop[0] * pc.x / pc.z, -truth_iop[0] * pc.y / pc.z];
+                let mut xy = ideal;
+                for _ in 0..60 {
+                    let (d, _) = distortion(&truth_iop, xy);
+                    xy = [ideal[0] - d[0], ideal[1] - d[1]];
+                }
+                let noise = sigma_mm * if (i * 7 + j * 3) % 2 == 0 { 1.0 } else { -1.0 };
+                let sensor = [
+                    xy[0] + truth_iop[io::XP] + noise,
+                    truth_iop[io::YP] - xy[1] - noise,
+                ];
+                truth.observations.push(Observation {
+                    image: i,
+                    point: j,
+                    sensor_mm: sensor,
+                    sigma_mm,
+                });
+            }
+        }
+        let mut start = truth.clone();
+        start.cameras[0].iop = [7.5, 3.5, 2.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        for (k, p) in start.points.iter_mut().enumerate() {
+            if k >= 4 {
+                p.position += Vector3::new(0.01, -0.01, 0.005);
+            }
+        }
+        for im in &mut start.images {
+            im.centre_in_map += Vector3::new(0.02, 0.01, -0.02);
+            im.rot_cam_from_map =
+                UnitQuaternion::from_scaled_axis(Vector3::new(0.005, -0.003, 0.004))
+                    * im.rot_cam_from_map;
+        }
+        (truth, start)
+    }
+
+    #[test]
+    fn self_calibration_recovers_the_camera_with_consistent_sigma() {
+        let sigma = 0.0005;
+        let (truth, mut net) = synthetic(sigma);
+        let result = net
+            .adjust(&Options {
+                max_num_iterations: 100,
+                ..Options::default()
+            })
+            .unwrap();
+        assert!(
+            result.summary.termination.is_converged(),
+            "{}",
+            result.summary.full_report()
+        );
+        assert_eq!(result.num_observations, 2 * 12 * 80);
+        assert_eq!(result.num_unknowns, 7 + 12 * 6 + 76 * 3);
+        // The ± pseudo-noise has RMS σ, so σ0 ≈ √(n/r).
+        let expected = ((result.num_observations as f64) / result.redundancy as f64).sqrt();
+        assert!(
+            (result.sigma0 - expected).abs() < 0.15,
+            "σ0 = {} (≈ {expected})",
+            result.sigma0
+        );
+        for i in [io::C, io::XP, io::YP] {
+            let err = (net.cameras[0].iop[i] - truth.cameras[0].iop[i]).abs();
+            let s = result.camera_sigma[0][i].unwrap();
+            assert!(
+                err < 4.0 * s + 1e-9,
+                "{}: error {err:.2e} σ {s:.2e}",
+                io::NAMES[i]
+            );
+            assert!(s < 5e-3, "{}: σ {s}", io::NAMES[i]);
+        }
+        assert!(result.camera_sigma[0][io::K3].is_none(), "K3 fixed");
+        let corr = &result.camera_correlation[0];
+        for a in 0..corr.nrows() {
+            assert!((corr[(a, a)] - 1.0).abs() < 1e-12);
+        }
+        assert!(result.point_sigma[0].is_none() && result.point_sigma[10].is_some());
+        assert!(
+            (result.image_rms_mm / sigma - (1.0 / expected)).abs() < 0.2 * expected,
+            "{}",
+            result.image_rms_mm
+        );
+    }
+}
