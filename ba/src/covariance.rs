@@ -62,6 +62,7 @@ pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
             "an eliminated block (object point) is not determined by its observations".into(),
         ));
     }
+    check_determinability(problem, &engine)?;
     if !engine.factorize() {
         return Err(BaError::RankDeficient(
             "the reduced normal matrix is singular: datum defect or parameters that the \
@@ -113,4 +114,68 @@ pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
         reduced_index,
         eliminated,
     })
+}
+
+/// Largest reduced system analysed by eigenvalues (O(n³)); larger ones rely on the Cholesky.
+const MAX_EIGEN_SIZE: usize = 3000;
+/// Relative eigenvalue (of the Jacobi-scaled normal matrix) below which a direction counts as
+/// not determined: a condition number above 1e10.
+const RANK_TOLERANCE: f64 = 1e-10;
+
+/// Fails naming the parameters of every (nearly) singular direction of the reduced normal
+/// matrix `S` (Jacobi-scaled, so the threshold is relative to well-scaled unknowns).
+fn check_determinability(problem: &Problem, engine: &Engine) -> Result<(), BaError> {
+    let layout = &engine.layout;
+    let n = layout.num_reduced;
+    if n == 0 || n > MAX_EIGEN_SIZE {
+        return Ok(());
+    }
+    let mut s = DMatrix::zeros(n, n);
+    crate::engine::linear::for_each_lower_entry(layout, &engine.schur, |v, r, c| {
+        s[(r, c)] = engine.schur.s_values[v];
+        s[(c, r)] = engine.schur.s_values[v];
+    });
+    let eigen = s.symmetric_eigen();
+    let lmax = eigen.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut directions = Vec::new();
+    for (k, &l) in eigen.eigenvalues.iter().enumerate() {
+        if l > RANK_TOLERANCE * lmax {
+            continue;
+        }
+        let v = eigen.eigenvectors.column(k);
+        let mut parts: Vec<(f64, usize)> = v
+            .iter()
+            .enumerate()
+            .filter(|(_, x)| x.abs() > 0.2)
+            .map(|(i, x)| (x.abs(), i))
+            .collect();
+        parts.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let names: Vec<String> = parts
+            .iter()
+            .map(|&(_, i)| {
+                let (bi, b) = layout
+                    .reduced_blocks
+                    .iter()
+                    .map(|&bi| (bi, &layout.blocks[bi]))
+                    .find(|(_, b)| (b.tangent_offset..b.tangent_offset + b.tangent).contains(&i))
+                    .expect("every reduced index belongs to a block");
+                problem.tangent_name(BlockId(bi), i - b.tangent_offset)
+            })
+            .collect();
+        directions.push(format!(
+            "{{{}}} (relative eigenvalue {:.1e})",
+            names.join(", "),
+            l / lmax
+        ));
+    }
+    if directions.is_empty() {
+        return Ok(());
+    }
+    Err(BaError::RankDeficient(format!(
+        "{} direction(s) of the normal equations are not determined by the observations \
+         (condition > {:.0e}); the parameters involved: {}",
+        directions.len(),
+        1.0 / RANK_TOLERANCE,
+        directions.join("; ")
+    )))
 }

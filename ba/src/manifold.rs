@@ -33,6 +33,12 @@ pub trait Manifold: Send + Sync + std::fmt::Debug {
     fn is_euclidean(&self) -> bool {
         false
     }
+    /// The ambient component a tangent direction moves alone, when there is one (Euclidean
+    /// and subset blocks); `None` for rotations. Used to name parameters in reports.
+    fn tangent_to_ambient(&self, k: usize) -> Option<usize> {
+        let _ = k;
+        None
+    }
 }
 
 /// `x ⊞ δ = x + δ` on ℝⁿ.
@@ -59,6 +65,9 @@ impl Manifold for Euclidean {
     }
     fn is_euclidean(&self) -> bool {
         true
+    }
+    fn tangent_to_ambient(&self, k: usize) -> Option<usize> {
+        Some(k)
     }
 }
 
@@ -153,6 +162,9 @@ impl Manifold for Subset {
         for (&i, d) in self.free.iter().zip(delta) {
             out[i] += d;
         }
+    }
+    fn tangent_to_ambient(&self, k: usize) -> Option<usize> {
+        self.free.get(k).copied()
     }
     fn plus_jacobian(&self, _x: &[f64], out: &mut [f64]) {
         out.fill(0.0);

@@ -63,6 +63,8 @@ pub(crate) struct ParameterBlock {
     pub(crate) values: Vec<f64>,
     pub(crate) manifold: Arc<dyn Manifold>,
     pub(crate) state: BlockState,
+    /// The block's name and its ambient components' names, for reports.
+    pub(crate) name: Option<(String, Vec<String>)>,
 }
 
 /// A residual with the blocks it reads, its weight, robust loss and group.
@@ -148,6 +150,7 @@ impl Problem {
             values: values.to_vec(),
             manifold: Arc::new(Euclidean(values.len())),
             state: BlockState::Free,
+            name: None,
         });
         BlockId(self.blocks.len() - 1)
     }
@@ -172,12 +175,35 @@ impl Problem {
             values: values.to_vec(),
             manifold,
             state: BlockState::Free,
+            name: None,
         });
         Ok(BlockId(self.blocks.len() - 1))
     }
 
     pub fn set_block_state(&mut self, block: BlockId, state: BlockState) {
         self.blocks[block.0].state = state;
+    }
+
+    /// Names a block and its ambient components (e.g. `camera 1` and `c, xp, yp, …`) for
+    /// determinability messages and reports.
+    pub fn set_block_name(&mut self, block: BlockId, name: impl Into<String>, components: &[&str]) {
+        self.blocks[block.0].name = Some((
+            name.into(),
+            components.iter().map(|c| c.to_string()).collect(),
+        ));
+    }
+
+    /// A readable name of tangent direction `k` of a block: `camera 1 K3`, `image 4 rotation δ2`
+    /// or `block 17[2]`.
+    pub fn tangent_name(&self, block: BlockId, k: usize) -> String {
+        let b = &self.blocks[block.0];
+        let ambient = b.manifold.tangent_to_ambient(k);
+        match (&b.name, ambient) {
+            (Some((name, comps)), Some(a)) if a < comps.len() => format!("{name} {}", comps[a]),
+            (Some((name, _)), _) => format!("{name} δ{k}"),
+            (None, Some(a)) => format!("block {}[{a}]", block.0),
+            (None, None) => format!("block {} δ{k}", block.0),
+        }
     }
 
     pub fn block_state(&self, block: BlockId) -> BlockState {

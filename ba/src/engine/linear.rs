@@ -55,7 +55,11 @@ pub(crate) struct NotPositiveDefinite;
 
 /// Calls `f(value_index, row, col)` for every entry of the lower triangle of `S`, in
 /// column-major order (blocks are stored sorted by (col, row)).
-fn for_each_lower_entry(layout: &Layout, schur: &Schur, mut f: impl FnMut(usize, usize, usize)) {
+pub(crate) fn for_each_lower_entry(
+    layout: &Layout,
+    schur: &Schur,
+    mut f: impl FnMut(usize, usize, usize),
+) {
     let off = |c: usize| {
         let b = &layout.blocks[layout.reduced_blocks[c]];
         (b.tangent_offset, b.tangent)

@@ -146,6 +146,7 @@ impl Network {
             if fixed.len() == io::SIZE {
                 problem.set_block_state(id, BlockState::Fixed);
             }
+            problem.set_block_name(id, format!("camera `{}`", cam.name), &io::NAMES);
             cameras.push(id);
         }
         let (mut rotations, mut centres) = (Vec::new(), Vec::new());
@@ -160,18 +161,22 @@ impl Network {
                 });
             }
             let q = im.rot_cam_from_map.into_inner();
-            rotations.push(
-                problem.add_parameter_block_on(&[q.w, q.i, q.j, q.k], Arc::new(So3Quaternion))?,
-            );
-            centres.push(problem.add_parameter_block_on(
+            let rot =
+                problem.add_parameter_block_on(&[q.w, q.i, q.j, q.k], Arc::new(So3Quaternion))?;
+            problem.set_block_name(rot, format!("image `{}` rotation", im.name), &[]);
+            let centre = problem.add_parameter_block_on(
                 im.centre_in_map.coords.as_slice(),
                 Arc::new(Euclidean(3)),
-            )?);
+            )?;
+            problem.set_block_name(centre, format!("image `{}`", im.name), &["X0", "Y0", "Z0"]);
+            rotations.push(rot);
+            centres.push(centre);
         }
         let mut points = Vec::with_capacity(self.points.len());
         for p in &self.points {
             let id = problem
                 .add_parameter_block_on(p.position.coords.as_slice(), Arc::new(Euclidean(3)))?;
+            problem.set_block_name(id, format!("point {}", p.id), &["X", "Y", "Z"]);
             match p.kind {
                 PointKind::ControlFixed => problem.set_block_state(id, BlockState::Fixed),
                 PointKind::Tie => problem.set_block_state(id, BlockState::Eliminated),
@@ -530,6 +535,39 @@ mod tests {
             (result.image_rms_mm / sigma - (1.0 / expected)).abs() < 0.2 * expected,
             "{}",
             result.image_rms_mm
+        );
+    }
+
+    #[test]
+    fn parallel_images_over_a_plane_do_not_determine_the_focal_length() {
+        let (_, mut net) = synthetic(0.0005);
+        // Flatten the field and make every image a nadir view at one height.
+        for p in &mut net.points {
+            p.position.z = 0.0;
+            p.reference = p.position;
+        }
+        for (i, im) in net.images.iter_mut().enumerate() {
+            im.centre_in_map =
+                Point3::new((i % 4) as f64 * 0.4 - 0.6, (i / 4) as f64 * 0.4 - 0.4, 3.0);
+            im.rot_cam_from_map = UnitQuaternion::identity();
+        }
+        // Observations consistent with that geometry.
+        let iop = net.cameras[0].iop;
+        for o in &mut net.observations {
+            let im = &net.images[o.image];
+            let pc = im.rot_cam_from_map * (net.points[o.point].position - im.centre_in_map);
+            let xy = [-iop[0] * pc.x / pc.z, -iop[0] * pc.y / pc.z];
+            o.sensor_mm = [xy[0] + iop[io::XP], iop[io::YP] - xy[1]];
+        }
+        net.cameras[0].estimate = [
+            true, false, false, true, true, true, false, false, false, false,
+        ];
+        let err = net.adjust(&Options::default()).unwrap_err().to_string();
+        println!("{err}");
+        assert!(err.contains("not determined"), "{err}");
+        assert!(
+            err.contains("camera `test` c"),
+            "the focal length is named: {err}"
         );
     }
 }
