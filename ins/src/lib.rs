@@ -15,10 +15,13 @@
 //! * A rotation vector (angle-axis) `φ` has angle `|φ|` in radians about the unit axis `φ/|φ|`.
 //! * `[v]×` is the skew-symmetric matrix with `[v]× w = v × w`.
 
+pub mod geodesy;
 pub mod rotation;
 
+pub use geodesy::{
+    rot_ecef_from_enu, rot_ecef_from_ned, rot_ned_from_enu, Ellipsoid, Geodetic, LocalFrame,
+};
 pub use rotation::{
     exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, quaternion_rotate,
-    quaternion_rotate_jacobian, right_jacobian_inv_so3,
-    right_jacobian_so3, skew,
+    quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3, skew,
 };
