@@ -15,9 +15,15 @@
 //! * A rotation vector (angle-axis) `φ` has angle `|φ|` in radians about the unit axis `φ/|φ|`.
 //! * `[v]×` is the skew-symmetric matrix with `[v]× w = v × w`.
 
+pub mod euler;
 pub mod geodesy;
 pub mod rotation;
+pub mod tmerc;
 
+pub use euler::{
+    omega_phi_kappa_from_rot, roll_pitch_heading_from_rot_nav_from_body, rot_from_omega_phi_kappa,
+    rot_nav_from_body_from_roll_pitch_heading,
+};
 pub use geodesy::{
     rot_ecef_from_enu, rot_ecef_from_ned, rot_ned_from_enu, Ellipsoid, Geodetic, LocalFrame,
 };
@@ -25,3 +31,4 @@ pub use rotation::{
     exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, quaternion_rotate,
     quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3, skew,
 };
+pub use tmerc::{GridPoint, TransverseMercator};
