@@ -1,0 +1,70 @@
+//! The error type of the initial-value computations (resection, intersection, bootstrap).
+
+use thiserror::Error;
+
+/// Why a resection, an intersection or one image / point of the network bootstrap failed.
+///
+/// Angles in the variants are in degrees (they are read by people); residuals of a resection
+/// are the tangent-plane angular residuals of [`crate::resect`], in radians.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum InitError {
+    #[error("{points} points but {directions} directions: one direction per point is needed")]
+    LengthMismatch { points: usize, directions: usize },
+    #[error("a resection needs at least {required} point correspondences, got {count}")]
+    TooFewPoints { count: usize, required: usize },
+    #[error("point {index} has a non-finite coordinate")]
+    NonFinitePoint { index: usize },
+    #[error(
+        "direction {index} is zero or not finite (a point at the projection centre has no direction)"
+    )]
+    InvalidDirection { index: usize },
+    #[error(
+        "the points are collinear or coincide: a resection needs at least 3 points that are not on one line"
+    )]
+    CollinearPoints,
+    #[error(
+        "the rays are parallel or lie in one plane through the camera (image points on a line): \
+         the pose is undetermined"
+    )]
+    DegenerateRays,
+    #[error(
+        "no closed-form pose: every triple of points is degenerate (collinear points, coincident rays, \
+         or points and projection centre on the critical cylinder)"
+    )]
+    NoClosedFormSolution,
+    #[error("{count} of {total} points lie behind the camera in every candidate pose")]
+    BehindCamera { count: usize, total: usize },
+    #[error(
+        "the pose refinement did not converge in {iterations} iterations (RMS residual {rms:.3e} rad)"
+    )]
+    NotConverged { iterations: usize, rms: f64 },
+    #[error("an intersection needs at least 2 rays, got {count}")]
+    TooFewRays { count: usize },
+    #[error("ray {index} has a non-finite origin or a zero / non-finite direction")]
+    InvalidRay { index: usize },
+    #[error("the rays are parallel: their intersection is undetermined")]
+    ParallelRays,
+    #[error(
+        "weak intersection: the largest angle between the rays is {max_angle_deg:.3}°, below {min_angle_deg:.3}°"
+    )]
+    WeakIntersection {
+        max_angle_deg: f64,
+        min_angle_deg: f64,
+    },
+    #[error("the intersected point lies behind {count} of its {total} rays")]
+    BehindRays { count: usize, total: usize },
+    #[error("only {known} of the observed points are known, a resection needs {required}")]
+    TooFewKnownPoints { known: usize, required: usize },
+    #[error("resection RMS residual {rms:.3e} rad exceeds the limit {limit:.3e} rad")]
+    ResectionRmsTooLarge { rms: f64, limit: f64 },
+    #[error("control point {id} has a non-finite coordinate")]
+    InvalidControlPoint { id: String },
+    #[error("image {image}, point {point}: the direction is zero or not finite")]
+    InvalidObservation { image: String, point: String },
+    #[error("invalid option `{name}` = {value}: {message}")]
+    InvalidOption {
+        name: &'static str,
+        value: f64,
+        message: &'static str,
+    },
+}
