@@ -61,6 +61,20 @@ pub enum InitError {
     InvalidControlPoint { id: String },
     #[error("image {image}, point {point}: the direction is zero or not finite")]
     InvalidObservation { image: String, point: String },
+    #[error("image `{image}` could not be oriented: {reason}")]
+    ImageNotOriented {
+        image: String,
+        reason: Box<InitError>,
+    },
+    #[error("point {point} could not be intersected: {reason}")]
+    PointNotIntersected {
+        point: String,
+        reason: Box<InitError>,
+    },
+    #[error(
+        "an observation of point index {point} refers to image index {image} that does not exist"
+    )]
+    UnknownImage { image: usize, point: usize },
     #[error("invalid option `{name}` = {value}: {message}")]
     InvalidOption {
         name: &'static str,

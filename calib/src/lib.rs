@@ -29,6 +29,7 @@
 pub mod error;
 pub mod init;
 pub mod intersection;
+pub mod range;
 pub mod resection;
 
 pub use error::InitError;
@@ -37,6 +38,7 @@ pub use init::{
     PointSource,
 };
 pub use intersection::{intersect, Intersection, MIN_INTERSECTION_ANGLE};
+pub use range::{bootstrap, Bootstrap};
 pub use resection::{
     resect, resect_with, CameraPose, Resection, ResectionOptions, MIN_RESECTION_POINTS,
 };

@@ -1,0 +1,92 @@
+//! Range calibration: initial exterior orientations and object points for a
+//! [`Network`] from its cameras' nominal interior orientation and its control points, then
+//! the self-calibrating bundle adjustment.
+//!
+//! The image rays are formed with each camera's current interior orientation (so a nominal
+//! focal length with the principal point at the image centre and no distortion works):
+//! `d = (x̄ + Δx, ȳ + Δy, −c)` in the cam frame, with `(x̄, ȳ)` the image-frame coordinates of
+//! the measured sensor point (see `orient_ba::models::camera`).
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use orient_ba::models::camera::{distortion, io, sensor_to_image};
+use orient_ba::models::network::{Network, PointKind};
+
+use crate::error::InitError;
+use crate::init::{initial_network, InitialNetwork, NetworkOptions, Observations};
+
+/// What [`bootstrap`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bootstrap {
+    /// Images oriented and points intersected (control points not counted).
+    pub images_oriented: usize,
+    pub points_intersected: usize,
+    pub rounds: usize,
+    /// RMS of the resection residuals over all images (≈ rad).
+    pub resection_rms: f64,
+}
+
+/// Sets every image's orientation and every tie point's position by resection and
+/// intersection from the control points (fixed or weighted). Fails naming the first image or
+/// point that could not be initialised.
+pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Bootstrap, InitError> {
+    let mut rays: BTreeMap<usize, Observations<usize>> = BTreeMap::new();
+    for o in &network.observations {
+        let Some(image) = network.images.get(o.image) else {
+            return Err(InitError::UnknownImage {
+                image: o.image,
+                point: o.point,
+            });
+        };
+        let iop = &network.cameras[image.camera].iop;
+        let xy = sensor_to_image(o.sensor_mm, iop[io::XP], iop[io::YP]);
+        let (d, _) = distortion(iop, xy);
+        let dir = Vector3::new(xy[0] + d[0], xy[1] + d[1], -iop[io::C]);
+        rays.entry(o.image).or_default().insert(o.point, dir);
+    }
+    let control: BTreeMap<usize, Point3<f64>> = network
+        .points
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !matches!(p.kind, PointKind::Tie))
+        .map(|(k, p)| (k, p.reference))
+        .collect();
+    let init: InitialNetwork<usize, usize> = initial_network(&rays, &control, options)?;
+    if let Some((&k, why)) = init.failed_images.iter().next() {
+        return Err(InitError::ImageNotOriented {
+            image: network.images[k].name.clone(),
+            reason: Box::new(why.clone()),
+        });
+    }
+    if let Some((&k, why)) = init.failed_points.iter().next() {
+        return Err(InitError::PointNotIntersected {
+            point: network.points[k].id.to_string(),
+            reason: Box::new(why.clone()),
+        });
+    }
+    let mut sum2 = 0.0;
+    let mut count = 0;
+    for (&k, oriented) in &init.images {
+        let image = &mut network.images[k];
+        image.rot_cam_from_map = UnitQuaternion::from_matrix(&oriented.pose.rot_cam_from_map);
+        image.centre_in_map = oriented.pose.centre_in_map;
+        for r in oriented.residuals.values() {
+            sum2 += r * r;
+            count += 1;
+        }
+    }
+    let mut intersected = 0;
+    for (&k, p) in &init.points {
+        if matches!(network.points[k].kind, PointKind::Tie) {
+            network.points[k].position = p.point_in_map;
+            intersected += 1;
+        }
+    }
+    Ok(Bootstrap {
+        images_oriented: init.images.len(),
+        points_intersected: intersected,
+        rounds: init.rounds,
+        resection_rms: (sum2 / count.max(1) as f64).sqrt(),
+    })
+}
