@@ -50,6 +50,32 @@ pub enum IoError {
         field: String,
         message: String,
     },
+    /// A file named inside another file (e.g. a CSV file named by a `<file>` element of a DBAT
+    /// XML script) cannot be opened. Names the naming file, the line of the naming element, the
+    /// element's path (e.g. `input/ctrl_pts/file`) and the resolved path that failed:
+    ///
+    /// ```text
+    /// camcaldemo.xml:62: element `input/ctrl_pts/file` names `/data/reference/camcal-fixed.txt`, which cannot be opened
+    /// ```
+    #[error("{file}:{line}: element `{element}` names `{}`, which cannot be opened", path.display())]
+    MissingFile {
+        /// The naming file (as given by the caller).
+        file: String,
+        /// 1-based line of the naming element.
+        line: usize,
+        element: String,
+        /// The resolved path that could not be opened.
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// An XML document is not well-formed (or not UTF-8); `line` and `column` are 1-based.
+    #[error("{file}:{line}:{column}: malformed XML: {message}")]
+    Xml {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     /// Data handed to a writer cannot be represented in (or would not read back from) the
     /// format; nothing was written.
     #[error("{file}: field `{field}`: {message}")]

@@ -25,9 +25,18 @@
 //!
 //! * [`bal`] — "Bundle Adjustment in the Large" problem files
 //!   ([`orient_ba::models::bal::BalProblem`]).
+//! * [`dbat`] — DBAT script projects (XML + CSV tables: control/check points, images, image
+//!   points, prior EO, cameras, operations), read into plain structs that mirror the files.
+//! * [`photomodeler`] — PhotoModeler "Bundle Soln" text exports, PhotoModeler 2D/3D point
+//!   tables, and the control-point files beside them.
 
 pub mod bal;
+pub mod dbat;
 pub mod error;
+pub mod photomodeler;
+#[cfg(test)]
+mod test_support;
+mod text;
 
 pub use error::IoError;
 
