@@ -4,13 +4,13 @@
 //!
 //! The image rays are formed with each camera's current interior orientation (so a nominal
 //! focal length with the principal point at the image centre and no distortion works):
-//! `d = (x̄ + Δx, ȳ + Δy, −c)` in the cam frame, with `(x̄, ȳ)` the image-frame coordinates of
-//! the measured sensor point (see `orient_ba::models::camera`).
+//! `d = (x̄ + Δx, ȳ + Δy, −c)` in the cam frame: the corrected image point of the measured
+//! sensor point (`orient_ba::models::camera::corrected_image_point`).
 
 use std::collections::BTreeMap;
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
-use orient_ba::models::camera::{distortion, io, sensor_to_image};
+use orient_ba::models::camera::{corrected_image_point, io};
 use orient_ba::models::network::{Network, PointKind};
 
 use crate::error::InitError;
@@ -39,10 +39,9 @@ pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Boot
                 point: o.point,
             });
         };
-        let iop = &network.cameras[image.camera].iop;
-        let xy = sensor_to_image(o.sensor_mm, iop[io::XP], iop[io::YP]);
-        let (d, _) = distortion(iop, xy);
-        let dir = Vector3::new(xy[0] + d[0], xy[1] + d[1], -iop[io::C]);
+        let camera = &network.cameras[image.camera];
+        let (xy, _) = corrected_image_point(&camera.iop, o.sensor_mm, camera.affinity);
+        let dir = Vector3::new(xy[0], xy[1], -camera.iop[io::C]);
         rays.entry(o.image).or_default().insert(o.point, dir);
     }
     let control: BTreeMap<usize, Point3<f64>> = network

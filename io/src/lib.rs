@@ -32,6 +32,7 @@
 
 pub mod bal;
 pub mod dbat;
+pub mod dbat_network;
 pub mod error;
 pub mod photomodeler;
 #[cfg(test)]

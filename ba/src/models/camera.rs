@@ -26,8 +26,8 @@
 //! backward form `(x̄ + Δx, ȳ + Δy) − (−c p_x/p_z, −c p_y/p_z)` in mm (DBAT's
 //! `res_euler_brown`), weighted by the image point's σ in mm.
 //!
-//! Note the y flip against DBAT's y-down formulation: with `ȳ_dbat = −ȳ`, DBAT's P2 is our
-//! −P2 and DBAT's B2 our −B2; all other parameters are the same numbers.
+//! DBAT reports (and its camera files) use the same parameter values as this model; its
+//! model 3 places the x scale B1 before the distortion ([`Affinity::ScaleBeforeDistortion`]).
 
 use nalgebra::{Matrix2, Matrix2x3, Vector3};
 use orient_ins::{quaternion_rotate, quaternion_rotate_jacobian};
@@ -82,6 +82,73 @@ pub fn distortion(iop: &[f64], xy: [f64; 2]) -> ([f64; 2], Matrix2<f64>) {
     ([dx, dy], m)
 }
 
+/// How the affinity terms B1 (x scale) and B2 (shear) enter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Affinity {
+    /// Australis / DESIGN.md §3: `Δx += B1 x̄ + B2 ȳ`, distortion evaluated at `(x̄, ȳ)`.
+    #[default]
+    Additive,
+    /// DBAT model 3: the sensor x is scaled first, `x̄ = (1 + B1) x_s − xp`, distortion is
+    /// evaluated at that point, then the shear `x ← x + B2 y` is applied to the corrected point.
+    ScaleBeforeDistortion,
+}
+
+/// The corrected (backward) image point `T (x̄ + Δx, ȳ + Δy)` of a sensor-frame measurement and
+/// its Jacobian with respect to the interior orientation (2 rows of [`io::SIZE`]; the column of
+/// c is zero: c enters through the projection only).
+pub fn corrected_image_point(
+    iop: &[f64],
+    sensor_mm: [f64; 2],
+    affinity: Affinity,
+) -> ([f64; 2], [[f64; io::SIZE]; 2]) {
+    let mut jac = [[0.0; io::SIZE]; 2];
+    let (xy, delta, m, shear) = match affinity {
+        Affinity::Additive => {
+            let xy = sensor_to_image(sensor_mm, iop[io::XP], iop[io::YP]);
+            let (delta, m) = distortion(iop, xy);
+            jac[0][io::B1] = xy[0];
+            jac[0][io::B2] = xy[1];
+            (xy, delta, m, 0.0)
+        }
+        Affinity::ScaleBeforeDistortion => {
+            let mut plain = [0.0; io::SIZE];
+            plain.copy_from_slice(&iop[..io::SIZE]);
+            plain[io::B1] = 0.0;
+            plain[io::B2] = 0.0;
+            let scaled = [(1.0 + iop[io::B1]) * sensor_mm[0], sensor_mm[1]];
+            let xy = sensor_to_image(scaled, iop[io::XP], iop[io::YP]);
+            let (delta, m) = distortion(&plain, xy);
+            jac[0][io::B1] = m[(0, 0)] * sensor_mm[0];
+            jac[1][io::B1] = m[(1, 0)] * sensor_mm[0];
+            (xy, delta, m, iop[io::B2])
+        }
+    };
+    let (x, y) = (xy[0], xy[1]);
+    let r2 = x * x + y * y;
+    for i in 0..2 {
+        jac[i][io::XP] = -m[(i, 0)];
+        jac[i][io::YP] = m[(i, 1)];
+        jac[i][io::K1] = xy[i] * r2;
+        jac[i][io::K2] = xy[i] * r2 * r2;
+        jac[i][io::K3] = xy[i] * r2 * r2 * r2;
+    }
+    jac[0][io::P1] = r2 + 2.0 * x * x;
+    jac[1][io::P1] = 2.0 * x * y;
+    jac[0][io::P2] = 2.0 * x * y;
+    jac[1][io::P2] = r2 + 2.0 * y * y;
+    let l = [x + delta[0], y + delta[1]];
+    if affinity == Affinity::Additive {
+        return (l, jac);
+    }
+    // Shear after distortion: corrected = [[1, B2], [0, 1]] l.
+    let [row_x, row_y] = &mut jac;
+    for (a, b) in row_x.iter_mut().zip(row_y.iter()) {
+        *a += shear * b;
+    }
+    jac[0][io::B2] = l[1];
+    ([l[0] + shear * l[1], l[1]], jac)
+}
+
 /// One measured image point in the sensor frame (mm), observed by one image.
 ///
 /// Blocks, in order: interior orientation (10, [`io`]), `rot_cam_from_map` as a unit
@@ -91,6 +158,7 @@ pub fn distortion(iop: &[f64], xy: [f64; 2]) -> ([f64; 2], Matrix2<f64>) {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImagePoint {
     pub sensor_mm: [f64; 2],
+    pub affinity: Affinity,
 }
 
 const IMAGE_POINT_BLOCKS: [usize; 4] = [io::SIZE, 4, 3, 3];
@@ -123,10 +191,9 @@ impl Residual for ImagePoint {
         let c = iop[io::C];
         let inv_z = 1.0 / p.z;
         let proj = [-c * p.x * inv_z, -c * p.y * inv_z];
-        let xy = sensor_to_image(self.sensor_mm, iop[io::XP], iop[io::YP]);
-        let (delta, m) = distortion(iop, xy);
-        residuals[0] = xy[0] + delta[0] - proj[0];
-        residuals[1] = xy[1] + delta[1] - proj[1];
+        let (corrected, dcorr) = corrected_image_point(iop, self.sensor_mm, self.affinity);
+        residuals[0] = corrected[0] - proj[0];
+        residuals[1] = corrected[1] - proj[1];
 
         let Some(jac) = jacobians else {
             return Ok(());
@@ -141,25 +208,11 @@ impl Residual for ImagePoint {
             -c * p.y * inv_z * inv_z,
         );
         if let Some(j) = jac[0].as_deref_mut() {
-            j.fill(0.0);
-            let (x_bar, y_bar) = (xy[0], xy[1]);
-            let r2 = x_bar * x_bar + y_bar * y_bar;
             for i in 0..2 {
                 let row = &mut j[i * io::SIZE..(i + 1) * io::SIZE];
-                let coord = xy[i];
+                row.copy_from_slice(&dcorr[i]);
                 row[io::C] = [p.x, p.y][i] * inv_z;
-                row[io::XP] = -m[(i, 0)];
-                row[io::YP] = m[(i, 1)];
-                row[io::K1] = coord * r2;
-                row[io::K2] = coord * r2 * r2;
-                row[io::K3] = coord * r2 * r2 * r2;
             }
-            j[io::P1] = r2 + 2.0 * xy[0] * xy[0];
-            j[io::P2] = 2.0 * xy[0] * xy[1];
-            j[io::B1] = xy[0];
-            j[io::B2] = xy[1];
-            j[io::SIZE + io::P1] = 2.0 * xy[0] * xy[1];
-            j[io::SIZE + io::P2] = r2 + 2.0 * xy[1] * xy[1];
         }
         if let Some(j) = jac[1].as_deref_mut() {
             let jq = dr_dp * quaternion_rotate_jacobian(&q, &d);
@@ -255,12 +308,15 @@ mod tests {
         let q = [q.w, q.i, q.j, q.k];
         let x0 = [0.5, -1.0, 3.0];
         for point in [[0.1, 0.2, 0.0], [1.0, 0.9, 0.3], [-0.4, 0.3, -0.2]] {
-            let res = ImagePoint {
-                sensor_mm: [1.2, 4.3],
-            };
-            let iop = sample_iop();
-            let check = check_jacobians(&res, &[&iop, &q, &x0, &point], 1e-7).unwrap();
-            assert!(check.max_relative_error < 1e-6, "{check:?}");
+            for affinity in [Affinity::Additive, Affinity::ScaleBeforeDistortion] {
+                let res = ImagePoint {
+                    sensor_mm: [1.2, 4.3],
+                    affinity,
+                };
+                let iop = sample_iop();
+                let check = check_jacobians(&res, &[&iop, &q, &x0, &point], 1e-7).unwrap();
+                assert!(check.max_relative_error < 1e-6, "{affinity:?}: {check:?}");
+            }
         }
     }
 
@@ -281,7 +337,10 @@ mod tests {
             xy = [ideal[0] - d[0], ideal[1] - d[1]];
         }
         let sensor = [xy[0] + iop[io::XP], iop[io::YP] - xy[1]];
-        let res = ImagePoint { sensor_mm: sensor };
+        let res = ImagePoint {
+            sensor_mm: sensor,
+            affinity: Affinity::Additive,
+        };
         let mut r = [0.0; 2];
         res.evaluate(&[&iop, &qa, &x0, &point], &mut r, None)
             .unwrap();
@@ -292,6 +351,7 @@ mod tests {
     fn behind_the_camera_is_an_evaluation_error() {
         let res = ImagePoint {
             sensor_mm: [1.0, 1.0],
+            affinity: Affinity::Additive,
         };
         let mut r = [0.0; 2];
         let err = res

@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, Point3, UnitQuaternion};
 
-use super::camera::{io, ImagePoint, PointObservation};
+use super::camera::{io, Affinity, ImagePoint, PointObservation};
 use crate::covariance::{covariance, Covariance};
 use crate::error::BaError;
 use crate::manifold::{Euclidean, So3Quaternion, Subset};
@@ -36,6 +36,8 @@ pub struct Camera {
     pub estimate: [bool; io::SIZE],
     /// Pixel pitch (mm) in x and y, to report residuals in pixels.
     pub pixel_mm: [f64; 2],
+    /// How B1, B2 enter the model.
+    pub affinity: Affinity,
 }
 
 /// An image: its camera and exterior orientation.
@@ -236,6 +238,7 @@ impl Network {
                 ResidualBlock::new(
                     ImagePoint {
                         sensor_mm: o.sensor_mm,
+                        affinity: self.cameras[im.camera].affinity,
                     },
                     &[cameras[im.camera], rotations[o.image], centres[o.image], pt],
                 )
@@ -360,6 +363,7 @@ impl Network {
             let im = &self.images[o.image];
             let res = ImagePoint {
                 sensor_mm: o.sensor_mm,
+                affinity: self.cameras[im.camera].affinity,
             };
             let qv = im.rot_cam_from_map.into_inner();
             let mut r = [0.0; 2];
@@ -418,6 +422,7 @@ mod tests {
                     true, true, true, true, true, false, true, true, false, false,
                 ],
                 pixel_mm: [0.0032, 0.0032],
+                affinity: Affinity::Additive,
             }],
             ..Network::default()
         };

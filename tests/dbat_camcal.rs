@@ -1,0 +1,88 @@
+//! camcal (DBAT, 21 images of a calibration sheet, 4 fixed control points): the
+//! self-calibration from the nominal focal length alone reproduces DBAT's published result.
+
+mod common;
+
+use orient_ba::models::camera::io;
+use orient_ba::models::network::AdjustmentResult;
+use orient_ba::Options;
+use orient_calib::{bootstrap, NetworkOptions};
+
+fn options() -> Options {
+    Options {
+        max_num_iterations: 100,
+        function_tolerance: 1e-12,
+        parameter_tolerance: 1e-12,
+        ..Options::default()
+    }
+}
+
+fn calibrate(b1_free: bool) -> Option<(orient_ba::models::network::Network, AdjustmentResult)> {
+    let path = common::shared_data("dbat/script/camcaldemo/camcaldemo.xml")?;
+    let script = orient_io::dbat::read_dbat_script(&path).expect("readable script");
+    let mut net = script.to_network().expect("a network").network;
+    net.cameras[0].estimate[io::B1] = b1_free;
+    if !b1_free {
+        net.cameras[0].affinity = orient_ba::models::camera::Affinity::Additive;
+    }
+    assert_eq!(
+        net.cameras[0].iop[io::C],
+        7.5,
+        "starts from the nominal focal length"
+    );
+    let boot = bootstrap(&mut net, &NetworkOptions::default()).expect("initial values");
+    assert_eq!(boot.images_oriented, 21);
+    assert_eq!(boot.points_intersected, 96);
+    let result = net.adjust(&options()).expect("adjustment");
+    let cam = &net.cameras[0];
+    println!(
+        "σ0 {:.5}  redundancy {}  iterations {}  {}",
+        result.sigma0,
+        result.redundancy,
+        result.summary.num_iterations(),
+        result.summary.termination
+    );
+    for i in 0..io::SIZE {
+        if let Some(s) = result.camera_sigma[0][i] {
+            println!("{:>3} {:>14.6e} ± {:.3e}", io::NAMES[i], cam.iop[i], s);
+        }
+    }
+    Some((net, result))
+}
+
+/// `|a − b| ≤ tol·|b|`.
+fn close(name: &str, a: f64, b: f64, tol: f64) {
+    assert!(
+        (a - b).abs() <= tol * b.abs(),
+        "{name}: {a:.6e} vs DBAT {b:.6e}"
+    );
+}
+
+#[test]
+fn camcal_model_1_matches_dbat() {
+    let Some((net, result)) = calibrate(false) else {
+        return;
+    };
+    // dbat/dbatexports/camcal-dbatreport-model1.txt
+    assert_eq!(result.redundancy, 3726);
+    close("σ0", result.sigma0, 1.68901, 5e-4);
+    let iop = &net.cameras[0].iop;
+    assert!((iop[io::C] - 7.4574).abs() <= 2e-4, "c {}", iop[io::C]);
+    assert!((iop[io::XP] - 3.61589).abs() <= 2e-4, "xp {}", iop[io::XP]);
+    assert!((iop[io::YP] - 2.60842).abs() <= 2e-4, "yp {}", iop[io::YP]);
+    close("K1", iop[io::K1], 0.00457215, 0.01);
+    close("K2", iop[io::K2], -4.26222e-05, 0.01);
+    close("K3", iop[io::K3], -2.16112e-06, 0.01);
+    close("P1", iop[io::P1], -6.56706e-05, 0.01);
+    close("P2", iop[io::P2], -2.96421e-05, 0.01);
+}
+
+#[test]
+fn camcal_model_3_matches_dbat() {
+    let Some((_, result)) = calibrate(true) else {
+        return;
+    };
+    // script/camcaldemo/result/report.txt
+    assert_eq!(result.redundancy, 3725);
+    close("σ0", result.sigma0, 1.6148, 5e-4);
+}
