@@ -11,6 +11,8 @@ use clap::{Args, Parser, Subcommand};
 use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
 
+mod adjust;
+
 #[derive(Parser)]
 #[command(
     name = "orient",
@@ -28,6 +30,21 @@ enum Command {
     Demo {
         #[command(flatten)]
         solver: SolverArgs,
+    },
+    /// Adjust a photogrammetric project (a DBAT script XML): initial values by resection and
+    /// intersection when none are given, self-calibrating bundle adjustment, report.
+    Adjust {
+        /// The project file (DBAT script `.xml`).
+        project: PathBuf,
+        /// Worker threads (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Print one JSON object instead of the text report.
+        #[arg(long)]
+        json: bool,
+        /// Also write the text report to this file.
+        #[arg(long, value_name = "FILE")]
+        report: Option<PathBuf>,
     },
     /// Solve a BAL ("Bundle Adjustment in the Large") problem with the Snavely camera model.
     Bal {
@@ -121,6 +138,12 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
         }
+        Command::Adjust {
+            project,
+            threads,
+            json,
+            report,
+        } => adjust::run(&project, threads, json, report.as_deref(), start)?,
         Command::Bal {
             file,
             solver,

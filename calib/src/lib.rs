@@ -30,6 +30,7 @@ pub mod error;
 pub mod init;
 pub mod intersection;
 pub mod range;
+pub mod report;
 pub mod resection;
 
 pub use error::InitError;
@@ -39,6 +40,7 @@ pub use init::{
 };
 pub use intersection::{intersect, Intersection, MIN_INTERSECTION_ANGLE};
 pub use range::{bootstrap, Bootstrap};
+pub use report::{high_io_correlations, text_report, CheckPointLine};
 pub use resection::{
     resect, resect_with, CameraPose, Resection, ResectionOptions, MIN_RESECTION_POINTS,
 };

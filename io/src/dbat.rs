@@ -1288,7 +1288,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
             None => self.here.clone(),
             Some(raw) => {
                 let s = self.substitute(raw);
-                if is_absolute(&s) || s.starts_with('$') {
+                // `$HERE/…` and `$HOME/…` are complete once substituted, even when the XML
+                // was named by a relative path.
+                if is_absolute(&s) || s.starts_with('$') || raw.trim_start().starts_with('$') {
                     s
                 } else if s.is_empty() {
                     self.here.clone()
@@ -1305,7 +1307,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
 
     fn resolve_file(&self, raw: &str, base: &str) -> String {
         let s = self.substitute(raw);
-        if is_absolute(&s) || s.starts_with('$') {
+        if is_absolute(&s) || s.starts_with('$') || raw.trim_start().starts_with('$') {
             s
         } else {
             join(base, &s)

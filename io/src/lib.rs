@@ -50,7 +50,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// Writes `contents` to `path` atomically: to a new temporary file in the same directory
 /// (`.{name}.{pid}.{n}.tmp`), flushed to disk, then renamed over `path`. On any failure the
 /// temporary file is removed and `path` is left as it was.
-pub(crate) fn write_atomically(path: &Path, contents: &[u8]) -> Result<(), IoError> {
+pub fn write_atomically(path: &Path, contents: &[u8]) -> Result<(), IoError> {
     let write_error = |source| IoError::Write {
         path: path.to_path_buf(),
         source,

@@ -1,0 +1,91 @@
+//! `orient adjust PROJECT`: read → network → initial values → adjustment → report.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use orient_ba::models::camera::io;
+use orient_ba::models::network::{AdjustmentResult, Network};
+use orient_ba::Options;
+use orient_calib::{bootstrap, high_io_correlations, text_report, NetworkOptions};
+
+pub fn run(project: &Path, threads: usize, json: bool, report: Option<&Path>, start: Instant) -> Result<()> {
+    let is_xml = project
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
+    if !is_xml {
+        bail!(
+            "{}: unknown project format (expected a DBAT script project, `.xml`)",
+            project.display()
+        );
+    }
+    let script = orient_io::dbat::read_dbat_script(project)?;
+    script.validate()?;
+    let title = script.meta.name.clone().unwrap_or_else(|| project.display().to_string());
+    let mut net = script.to_network()?.network;
+    bootstrap(&mut net, &NetworkOptions::default())
+        .with_context(|| format!("{}: initial values", project.display()))?;
+    let options = Options {
+        num_threads: threads,
+        max_num_iterations: 100,
+        function_tolerance: 1e-12,
+        parameter_tolerance: 1e-12,
+        ..Options::default()
+    };
+    let result = net
+        .adjust(&options)
+        .with_context(|| format!("{}: adjustment", project.display()))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let text = text_report(&title, &net, &result, &[], seconds);
+    if let Some(path) = report {
+        orient_io::write_atomically(path, text.as_bytes())?;
+    }
+    if json {
+        println!("{}", to_json(&net, &result, seconds));
+    } else {
+        print!("{text}");
+    }
+    Ok(())
+}
+
+fn to_json(net: &Network, result: &AdjustmentResult, seconds: f64) -> serde_json::Value {
+    const KEYS: [&str; io::SIZE] = ["c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2"];
+    let cameras: Vec<serde_json::Value> = net
+        .cameras
+        .iter()
+        .enumerate()
+        .map(|(k, cam)| {
+            let mut obj = serde_json::Map::new();
+            obj.insert("name".into(), cam.name.clone().into());
+            let mut sigma = serde_json::Map::new();
+            for i in 0..io::SIZE {
+                obj.insert(KEYS[i].into(), cam.iop[i].into());
+                sigma.insert(
+                    KEYS[i].into(),
+                    result.camera_sigma[k][i].map_or(serde_json::Value::Null, Into::into),
+                );
+            }
+            obj.insert("sigma".into(), sigma.into());
+            let high: Vec<serde_json::Value> = high_io_correlations(result, k)
+                .into_iter()
+                .map(|(a, b, r)| serde_json::json!({"a": a, "b": b, "correlation": r}))
+                .collect();
+            obj.insert("high_correlations".into(), high.into());
+            obj.into()
+        })
+        .collect();
+    serde_json::json!({
+        "sigma0": result.sigma0,
+        "sigma0_image": result.sigma0_image,
+        "sigma0_control": result.sigma0_control,
+        "redundancy": result.redundancy,
+        "num_observations": result.num_observations,
+        "num_unknowns": result.num_unknowns,
+        "iterations": result.summary.num_iterations(),
+        "termination": result.summary.termination.name(),
+        "image_rms_mm": result.image_rms_mm,
+        "cameras": cameras,
+        "check_points": [],
+        "seconds": seconds,
+    })
+}

@@ -1,0 +1,116 @@
+//! `orient adjust`: the DBAT camcal project end to end through the binary (JSON and report
+//! file), and bad project input named by file, line and field.
+
+mod common;
+
+use std::process::Command;
+
+fn orient(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_orient"))
+        .args(args)
+        .output()
+        .expect("run orient")
+}
+
+#[test]
+fn camcal_json_and_report() {
+    let Some(xml) = common::shared_data("dbat/script/camcaldemo/camcaldemo.xml") else {
+        return;
+    };
+    let dir = common::scratch_dir("adjust-cli");
+    let report = dir.join("report.txt");
+    let out = orient(&[
+        "adjust",
+        xml.to_str().unwrap(),
+        "--json",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let sigma0 = v["sigma0"].as_f64().unwrap();
+    assert!((sigma0 - 1.6148).abs() < 1.6148 * 5e-4, "σ0 {sigma0}");
+    assert_eq!(v["redundancy"], 3725);
+    let cam = &v["cameras"][0];
+    for key in ["c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2"] {
+        assert!(cam[key].is_number(), "{key} missing: {cam}");
+        assert!(cam["sigma"].get(key).is_some(), "sigma.{key} missing");
+    }
+    assert_eq!(cam["high_correlations"][0]["a"], "K2");
+    assert!(v["check_points"].is_array());
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(text.contains("Sigma0                1.6148"), "{text}");
+    assert!(text.contains("WARNING: K2–K3 correlation"), "{text}");
+}
+
+/// A copy of the camcal project with `edit` applied to one of its tables.
+fn broken_copy(test: &str, table: &str, edit: impl Fn(&str) -> String) -> Option<std::path::PathBuf> {
+    let xml = common::shared_data("dbat/script/camcaldemo/camcaldemo.xml")?;
+    let src = xml.parent().unwrap();
+    let dir = common::scratch_dir(test);
+    for sub in ["reference", "images", "measurements"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+    }
+    for f in [
+        "camcaldemo.xml",
+        "reference/camcal-fixed.txt",
+        "images/images.txt",
+        "measurements/markpts.txt",
+    ] {
+        let text = std::fs::read_to_string(src.join(f)).unwrap();
+        let text = if f == table { edit(&text) } else { text };
+        std::fs::write(dir.join(f), text).unwrap();
+    }
+    Some(dir.join("camcaldemo.xml"))
+}
+
+fn assert_fails_with(xml: &std::path::Path, expected: &[&str]) {
+    let out = orient(&["adjust", xml.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    for e in expected {
+        assert!(stderr.contains(e), "{e:?} not in {stderr}");
+    }
+}
+
+#[test]
+fn malformed_number_is_named() {
+    let Some(xml) = broken_copy("adjust-bad-number", "measurements/markpts.txt", |t| {
+        t.replacen("1429.1871", "1429.18x1", 1)
+    }) else {
+        return;
+    };
+    assert_fails_with(&xml, &["markpts.txt:3:", "field `x`", "1429.18x1"]);
+}
+
+#[test]
+fn non_positive_sigma_is_named() {
+    let Some(xml) = broken_copy("adjust-bad-sigma", "measurements/markpts.txt", |t| {
+        t.replacen("1456.4278, 0.1", "1456.4278, 0", 1)
+    }) else {
+        return;
+    };
+    assert_fails_with(&xml, &["markpts.txt:3:", "sxy", "> 0"]);
+}
+
+#[test]
+fn missing_table_is_named() {
+    let Some(xml) = broken_copy("adjust-missing", "camcaldemo.xml", |t| {
+        t.replace("reference/camcal-fixed.txt", "reference/nothere.txt")
+    }) else {
+        return;
+    };
+    assert_fails_with(&xml, &["camcaldemo.xml:", "nothere.txt"]);
+}
+
+#[test]
+fn unknown_image_id_is_named() {
+    let Some(xml) = broken_copy("adjust-unknown-image", "measurements/markpts.txt", |t| {
+        t.replacen(" 1,    2, 1429.1871", " 99,    2, 1429.1871", 1)
+    }) else {
+        return;
+    };
+    assert_fails_with(&xml, &["99"]);
+}
