@@ -79,10 +79,44 @@ fn camcal_model_1_matches_dbat() {
 
 #[test]
 fn camcal_model_3_matches_dbat() {
-    let Some((_, result)) = calibrate(true) else {
+    let Some((net, result)) = calibrate(true) else {
         return;
     };
     // script/camcaldemo/result/report.txt
     assert_eq!(result.redundancy, 3725);
     close("σ0", result.sigma0, 1.6148, 5e-4);
+
+    // script/camcaldemo/result/top_residuals.txt: `OP id, image id, x, y, resx, resy, resTot`
+    // (px). Our 20 largest residuals are DBAT's 20 largest, in order, with the same length.
+    let path = common::shared_data("dbat/script/camcaldemo/result/top_residuals.txt").unwrap();
+    let text = std::fs::read_to_string(path).unwrap();
+    let dbat: Vec<(u64, usize, f64)> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').map(str::trim).collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[6].parse().unwrap(),
+            )
+        })
+        .collect();
+    let pitch = net.cameras[0].pixel_mm;
+    let mut ours: Vec<(f64, usize)> = result
+        .residuals_mm
+        .iter()
+        .enumerate()
+        .map(|(k, r)| ((r[0] / pitch[0]).hypot(r[1] / pitch[1]), k))
+        .collect();
+    ours.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (rank, (&(id, image, total), &(len, k))) in dbat.iter().zip(&ours).take(20).enumerate() {
+        let o = &net.observations[k];
+        assert_eq!(net.points[o.point].id, id, "rank {rank}: point");
+        assert_eq!(o.image + 1, image, "rank {rank}: image");
+        assert!(
+            (len - total).abs() < 2e-4,
+            "rank {rank}: |v| {len:.6} px vs DBAT {total:.6}"
+        );
+    }
 }

@@ -8,6 +8,9 @@ use orient_ba::models::camera::io;
 use orient_ba::models::network::{AdjustmentResult, Network, PointKind};
 use orient_ba::summary::sci;
 
+/// Image residuals listed in the report.
+const TOP_RESIDUALS: usize = 10;
+
 /// Correlations of interior-orientation parameters above this magnitude are flagged.
 pub const HIGH_CORRELATION: f64 = 0.95;
 
@@ -192,6 +195,38 @@ pub fn text_report(
             rs[1].to_degrees() * 1e3,
             rs[2].to_degrees() * 1e3
         );
+    }
+
+    // The largest image residuals (normalised by their σ), as DBAT's top residuals.
+    let mut worst: Vec<(f64, usize)> = result
+        .residuals_mm
+        .iter()
+        .zip(&net.observations)
+        .enumerate()
+        .map(|(k, (r, o))| (r[0].hypot(r[1]) / o.sigma_mm, k))
+        .filter(|(v, _)| v.is_finite())
+        .collect();
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    if !worst.is_empty() {
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Largest image residuals (|v|/σ; v in px, image x right / y up)"
+        );
+        for &(norm, k) in worst.iter().take(TOP_RESIDUALS) {
+            let o = &net.observations[k];
+            let pitch = net.cameras[net.images[o.image].camera].pixel_mm;
+            let r = result.residuals_mm[k];
+            let _ = writeln!(
+                s,
+                "  {:<16} point {:>8}  vx {:>8.3}  vy {:>8.3}  |v|/σ {:>6.2}",
+                net.images[o.image].name,
+                net.points[o.point].id,
+                r[0] / pitch[0],
+                r[1] / pitch[1],
+                norm
+            );
+        }
     }
 
     let sig: Vec<[f64; 3]> = result.point_sigma.iter().flatten().copied().collect();
