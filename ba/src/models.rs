@@ -4,3 +4,4 @@
 pub mod bal;
 pub mod camera;
 pub mod network;
+pub mod priors;
