@@ -35,6 +35,7 @@ pub mod dbat;
 pub mod dbat_network;
 pub mod error;
 pub mod photomodeler;
+pub mod pm_network;
 #[cfg(test)]
 mod test_support;
 mod text;
