@@ -9,7 +9,13 @@ use orient_ba::models::network::{AdjustmentResult, Network};
 use orient_ba::Options;
 use orient_calib::{bootstrap, high_io_correlations, text_report, NetworkOptions};
 
-pub fn run(project: &Path, threads: usize, json: bool, report: Option<&Path>, start: Instant) -> Result<()> {
+pub fn run(
+    project: &Path,
+    threads: usize,
+    json: bool,
+    report: Option<&Path>,
+    start: Instant,
+) -> Result<()> {
     let is_xml = project
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
@@ -21,7 +27,11 @@ pub fn run(project: &Path, threads: usize, json: bool, report: Option<&Path>, st
     }
     let script = orient_io::dbat::read_dbat_script(project)?;
     script.validate()?;
-    let title = script.meta.name.clone().unwrap_or_else(|| project.display().to_string());
+    let title = script
+        .meta
+        .name
+        .clone()
+        .unwrap_or_else(|| project.display().to_string());
     let mut net = script.to_network()?.network;
     bootstrap(&mut net, &NetworkOptions::default())
         .with_context(|| format!("{}: initial values", project.display()))?;
@@ -49,7 +59,9 @@ pub fn run(project: &Path, threads: usize, json: bool, report: Option<&Path>, st
 }
 
 fn to_json(net: &Network, result: &AdjustmentResult, seconds: f64) -> serde_json::Value {
-    const KEYS: [&str; io::SIZE] = ["c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2"];
+    const KEYS: [&str; io::SIZE] = [
+        "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
+    ];
     let cameras: Vec<serde_json::Value> = net
         .cameras
         .iter()
@@ -58,11 +70,11 @@ fn to_json(net: &Network, result: &AdjustmentResult, seconds: f64) -> serde_json
             let mut obj = serde_json::Map::new();
             obj.insert("name".into(), cam.name.clone().into());
             let mut sigma = serde_json::Map::new();
-            for i in 0..io::SIZE {
-                obj.insert(KEYS[i].into(), cam.iop[i].into());
+            for ((key, value), sig) in KEYS.iter().zip(cam.iop).zip(result.camera_sigma[k]) {
+                obj.insert((*key).into(), value.into());
                 sigma.insert(
-                    KEYS[i].into(),
-                    result.camera_sigma[k][i].map_or(serde_json::Value::Null, Into::into),
+                    (*key).into(),
+                    sig.map_or(serde_json::Value::Null, Into::into),
                 );
             }
             obj.insert("sigma".into(), sigma.into());

@@ -66,6 +66,7 @@ fn residual_rms_px(net: &Network, result: &AdjustmentResult) -> (f64, f64, f64) 
 }
 
 /// The report as text. `title` names the project; `seconds` is the end-to-end time.
+#[allow(clippy::needless_range_loop)] // parallel per-parameter arrays read clearer by index
 pub fn text_report(
     title: &str,
     net: &Network,
