@@ -11,6 +11,7 @@ use orient_calib::{bootstrap, high_io_correlations, text_report, NetworkOptions}
 
 pub fn run(
     project: &Path,
+    control: Option<&Path>,
     threads: usize,
     json: bool,
     report: Option<&Path>,
@@ -19,22 +20,32 @@ pub fn run(
     let is_xml = project
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
-    if !is_xml {
-        bail!(
-            "{}: unknown project format (expected a DBAT script project, `.xml`)",
-            project.display()
-        );
-    }
-    let script = orient_io::dbat::read_dbat_script(project)?;
-    script.validate()?;
-    let title = script
-        .meta
-        .name
-        .clone()
-        .unwrap_or_else(|| project.display().to_string());
-    let mut net = script.to_network()?.network;
-    bootstrap(&mut net, &NetworkOptions::default())
-        .with_context(|| format!("{}: initial values", project.display()))?;
+    let (title, mut net) = if is_xml {
+        let script = orient_io::dbat::read_dbat_script(project)?;
+        script.validate()?;
+        let title = script
+            .meta
+            .name
+            .clone()
+            .unwrap_or_else(|| project.display().to_string());
+        let mut net = script.to_network()?.network;
+        bootstrap(&mut net, &NetworkOptions::default())
+            .with_context(|| format!("{}: initial values", project.display()))?;
+        (title, net)
+    } else {
+        let Some(control) = control else {
+            bail!(
+                "{}: not a DBAT script (`.xml`); a PhotoModeler export needs --control FILE",
+                project.display()
+            );
+        };
+        let pm = orient_io::pm_network::read_pm_network(
+            project,
+            control,
+            &orient_io::pm_network::PmNetworkOptions::default(),
+        )?;
+        (project.display().to_string(), pm.network)
+    };
     let options = Options {
         num_threads: threads,
         max_num_iterations: 100,

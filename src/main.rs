@@ -31,11 +31,15 @@ enum Command {
         #[command(flatten)]
         solver: SolverArgs,
     },
-    /// Adjust a photogrammetric project (a DBAT script XML): initial values by resection and
-    /// intersection when none are given, self-calibrating bundle adjustment, report.
+    /// Adjust a photogrammetric project — a DBAT script (`.xml`; initial values by resection
+    /// and intersection) or a PhotoModeler text export (with `--control`; its orientation as
+    /// initial values, camera fixed) — and print the report.
     Adjust {
-        /// The project file (DBAT script `.xml`).
+        /// The project file: DBAT script `.xml`, or PhotoModeler export `.txt`.
         project: PathBuf,
+        /// Control points for a PhotoModeler export (`id, x, y, z [, σ]`).
+        #[arg(long, value_name = "FILE")]
+        control: Option<PathBuf>,
         /// Worker threads (0 = all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -140,10 +144,18 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Adjust {
             project,
+            control,
             threads,
             json,
             report,
-        } => adjust::run(&project, threads, json, report.as_deref(), start)?,
+        } => adjust::run(
+            &project,
+            control.as_deref(),
+            threads,
+            json,
+            report.as_deref(),
+            start,
+        )?,
         Command::Bal {
             file,
             solver,
