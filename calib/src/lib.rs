@@ -26,6 +26,7 @@
 //!
 //! Errors are [`InitError`]; nothing here panics on user data.
 
+pub mod check_points;
 pub mod error;
 pub mod init;
 pub mod intersection;
@@ -33,6 +34,10 @@ pub mod range;
 pub mod report;
 pub mod resection;
 
+pub use check_points::{
+    evaluate_check_points, CheckPoint, CheckPointError, CheckPointOptions, CheckPointResult,
+    CheckPointSummary,
+};
 pub use error::InitError;
 pub use init::{
     initial_network, InitialNetwork, NetworkOptions, NetworkPoint, Observations, OrientedImage,

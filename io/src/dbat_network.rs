@@ -12,6 +12,21 @@
 //! Which IO parameters are estimated follows `set_bundle_estimate_params` (`io`: `all` plus
 //! per-parameter overrides `cc`, `pp`, `K`, `P`, `aspect`, `skew`) and the camera's `nK`, `nP`
 //! and `model`: the x-aspect (our B1) exists in DBAT model 3 only; skew (B2) when asked.
+//!
+//! # Check points
+//!
+//! Check points (`<check_pts>`) are not in [`DbatNetwork::network`]: their image observations
+//! are returned apart in [`DbatNetwork::check_observations`], whose `point` is the index of the
+//! check point in [`DbatNetwork::check_point_ids`] (ascending id, the order of
+//! [`DbatNetwork::check_points`]). After an adjustment `orient_calib::evaluate_check_points`
+//! intersects them from the adjusted orientations.
+//!
+//! DBAT itself does not leave them out: it adjusts them as free tie points (no prior) and
+//! compares their estimates with the reference afterwards. In `script/sxb/result/report.txt`
+//! the 2392 image observations are all 1196 image points of both files, including the seven
+//! of the check points 351 and 410, and the 1143 object-point unknowns are 381 points =
+//! 14 control + 2 check + 365 tie points. [`DbatNetwork::network_with_check_points`] builds
+//! that network (redundancy 1261 in sxb instead of 1253 without the check points).
 
 use std::collections::BTreeMap;
 
@@ -28,8 +43,69 @@ use crate::error::IoError;
 pub struct DbatNetwork {
     pub network: Network,
     pub check_points: BTreeMap<u64, [f64; 3]>,
+    /// The image observations of the check points, not in `network.observations`: `image` is
+    /// an index in `network.images`, `point` an index in [`DbatNetwork::check_point_ids`]
+    /// (not in `network.points`); sensor mm and σ as for the network's observations.
+    pub check_observations: Vec<Observation>,
     /// Image id → index in `network.images`.
     pub image_index: BTreeMap<u64, usize>,
+}
+
+impl DbatNetwork {
+    /// The check point ids in index order (ascending, as `check_points`): the `point` of a
+    /// check observation `o` is the check point `check_point_ids()[o.point]`.
+    pub fn check_point_ids(&self) -> Vec<u64> {
+        self.check_points.keys().copied().collect()
+    }
+
+    /// The check points in index order, for `orient_calib::evaluate_check_points`.
+    pub fn check_point_list(&self) -> Vec<orient_calib::CheckPoint> {
+        self.check_points
+            .iter()
+            .map(|(&id, &pos)| orient_calib::CheckPoint {
+                id,
+                reference: Point3::from(pos),
+            })
+            .collect()
+    }
+
+    /// The network as DBAT adjusts it: every check point with ≥ 2 observations added as a
+    /// free tie point (position at the origin until initialised, `reference` = its check
+    /// coordinates, which the adjustment does not use) with its observations. Returns the
+    /// network and, per check point (index order), its index in `network.points` (`None`
+    /// for a check point seen by fewer than 2 images: a tie point with one ray is not
+    /// determined; `orient_calib::evaluate_check_points` names it).
+    pub fn network_with_check_points(&self) -> (Network, Vec<Option<usize>>) {
+        let mut network = self.network.clone();
+        let mut rays = vec![0usize; self.check_points.len()];
+        for o in &self.check_observations {
+            if let Some(n) = rays.get_mut(o.point) {
+                *n += 1;
+            }
+        }
+        let index: Vec<Option<usize>> = self
+            .check_points
+            .iter()
+            .zip(&rays)
+            .map(|((&id, &pos), &n)| {
+                (n >= 2).then(|| {
+                    network.points.push(ObjectPoint {
+                        id,
+                        position: Point3::origin(),
+                        reference: Point3::from(pos),
+                        kind: PointKind::Tie,
+                    });
+                    network.points.len() - 1
+                })
+            })
+            .collect();
+        for o in &self.check_observations {
+            if let Some(&Some(point)) = index.get(o.point) {
+                network.observations.push(Observation { point, ..*o });
+            }
+        }
+        (network, index)
+    }
 }
 
 fn invalid(script: &DbatScript, field: &str, message: String) -> IoError {
@@ -213,10 +289,13 @@ impl DbatScript {
                 kind,
             });
         }
+        let check_index: BTreeMap<u64, usize> = check_points
+            .keys()
+            .enumerate()
+            .map(|(k, &id)| (id, k))
+            .collect();
+        let mut check_observations = Vec::new();
         for ip in &self.image_points {
-            if check_points.contains_key(&ip.point_id) && !point_index.contains_key(&ip.point_id) {
-                continue; // check points are intersected after the adjustment
-            }
             let Some(&image) = image_index.get(&ip.image_id) else {
                 return Err(IoError::Parse {
                     file: self.sources.get(ip.source).map_or_else(
@@ -228,15 +307,6 @@ impl DbatScript {
                     message: format!("image id {} is not in the images table", ip.image_id),
                 });
             };
-            let point = *point_index.entry(ip.point_id).or_insert_with(|| {
-                network.points.push(ObjectPoint {
-                    id: ip.point_id,
-                    position: Point3::origin(),
-                    reference: Point3::origin(),
-                    kind: PointKind::Tie,
-                });
-                network.points.len() - 1
-            });
             let sigma_px = ip.sigma_px[0]
                 .or(ip.sigma_px[1])
                 .ok_or_else(|| IoError::Parse {
@@ -248,17 +318,99 @@ impl DbatScript {
                     field: "sxy".into(),
                     message: "no σ for this image point (no sxy column or attribute)".into(),
                 })?;
+            let sensor_mm = [ip.x_px * pitch_x, ip.y_px * pitch_y];
+            let sigma_mm = sigma_px * pitch_y;
+            if let (Some(&point), false) = (
+                check_index.get(&ip.point_id),
+                point_index.contains_key(&ip.point_id),
+            ) {
+                // Check points are intersected after the adjustment.
+                check_observations.push(Observation {
+                    image,
+                    point,
+                    sensor_mm,
+                    sigma_mm,
+                });
+                continue;
+            }
+            let point = *point_index.entry(ip.point_id).or_insert_with(|| {
+                network.points.push(ObjectPoint {
+                    id: ip.point_id,
+                    position: Point3::origin(),
+                    reference: Point3::origin(),
+                    kind: PointKind::Tie,
+                });
+                network.points.len() - 1
+            });
             network.observations.push(Observation {
                 image,
                 point,
-                sensor_mm: [ip.x_px * pitch_x, ip.y_px * pitch_y],
-                sigma_mm: sigma_px * pitch_y,
+                sensor_mm,
+                sigma_mm,
             });
         }
         Ok(DbatNetwork {
             network,
             check_points,
+            check_observations,
             image_index,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::dbat::read_dbat_script;
+    use crate::test_support::shared_file;
+    use orient_ba::models::network::PointKind;
+
+    #[test]
+    fn sxb_check_observations_are_kept_apart() {
+        let Some(path) = shared_file("dbat/script/sxb/sxb.xml") else {
+            return;
+        };
+        let dn = read_dbat_script(&path).unwrap().to_network().unwrap();
+        assert_eq!(dn.check_point_ids(), [351, 410]);
+        let list = dn.check_point_list();
+        assert_eq!(list[1].id, 410);
+        assert_eq!(
+            list[1].reference.coords.as_slice(),
+            [999974.432, 112476.893, 139.72]
+        );
+        // 351 in images 2–5, 410 in images 1, 4, 5 (markpts.txt, σ 0.5 px = 0.003 mm).
+        let rays = |k: usize| {
+            dn.check_observations
+                .iter()
+                .filter(|o| o.point == k)
+                .map(|o| o.image)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(rays(0), [1, 2, 3, 4]);
+        assert_eq!(rays(1), [0, 3, 4]);
+        assert!(dn
+            .check_observations
+            .iter()
+            .all(|o| (o.sigma_mm - 0.003).abs() < 1e-12));
+        let net = &dn.network;
+        assert_eq!(net.observations.len(), 1196 - 7);
+        assert_eq!(net.points.len(), 14 + 365);
+        assert!(!net.points.iter().any(|p| p.id == 351 || p.id == 410));
+
+        let (with, index) = dn.network_with_check_points();
+        assert_eq!(with.observations.len(), 1196);
+        assert_eq!(with.points.len(), 14 + 365 + 2);
+        for (k, id) in [(0, 351), (1, 410)] {
+            let p = &with.points[index[k].unwrap()];
+            assert_eq!((p.id, p.kind), (id, PointKind::Tie));
+            assert_eq!(p.reference, list[k].reference);
+        }
+        let moved: Vec<_> = with.observations[1196 - 7..]
+            .iter()
+            .map(|o| o.point)
+            .collect();
+        assert_eq!(moved.len(), 7);
+        assert!(moved
+            .iter()
+            .all(|&p| p == index[0].unwrap() || p == index[1].unwrap()));
     }
 }

@@ -1,0 +1,614 @@
+//! Check points: after an adjustment, each check point is intersected from its image
+//! observations with the adjusted exterior and interior orientations and compared with its
+//! reference coordinates.
+//!
+//! For one check point with observations `i = 1…n` (n ≥ 2):
+//!
+//! 1. the ray of each observation: the corrected image point `(x̄ + Δx, ȳ + Δy)`
+//!    (`orient_ba::models::camera::corrected_image_point`), the direction
+//!    `d_cam = (x̄ + Δx, ȳ + Δy, −c)` and in map `d_map = rot_cam_from_mapᵀ · d_cam` from the
+//!    projection centre `X0` (DESIGN.md §3);
+//! 2. the geometric intersection of the rays ([`crate::intersect`], least squares over the
+//!    perpendicular distances);
+//! 3. (default, [`CheckPointOptions::refine`]) Gauss–Newton on the σ-weighted image residuals
+//!    of the bundle (`orient_ba::models::camera::ImagePoint`, the same collinearity model) with
+//!    the orientations held fixed: `min Σ |rᵢ(X)|² / σᵢ²`. This is the estimate a bundle
+//!    adjustment gives a tie point for the same orientations, so a check point adjusted as a
+//!    free tie point (as DBAT does) is reproduced exactly;
+//! 4. `delta = estimated − reference` (DBAT's sign: its report's `Diff` is posterior − prior),
+//!    and the covariance `σ0² (Σ JᵢᵀJᵢ/σᵢ²)⁻¹` with `Jᵢ = ∂rᵢ/∂X` — the image σ propagated
+//!    through the intersection, the orientations taken as exact (so it is smaller than the σ
+//!    of a tie point of the bundle, which also carries the uncertainty of the orientations).
+//!
+//! [`CheckPointSummary`] gives the RMS of `delta` per axis and the RMS of its length (DBAT's
+//! "Check point delta RMS").
+//!
+//! Errors are [`CheckPointError`], naming the check point (and the observation or image).
+
+use nalgebra::{Matrix3, Point3, Vector3};
+use orient_ba::models::camera::{corrected_image_point, io, ImagePoint};
+use orient_ba::models::network::{Network, Observation};
+use orient_ba::Residual;
+use thiserror::Error;
+
+use crate::{intersect, InitError};
+
+/// A check point: its id and reference (surveyed) coordinates in map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckPoint {
+    pub id: u64,
+    pub reference: Point3<f64>,
+}
+
+/// Options of [`evaluate_check_points`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckPointOptions {
+    /// Refine the geometric intersection on the σ-weighted image residuals (see the module
+    /// doc). Without it, `estimated` is the geometric intersection.
+    pub refine: bool,
+    /// Gauss–Newton iterations of the refinement at most.
+    pub max_iterations: usize,
+    /// The σ0 that scales the propagated covariance: 1 for the a priori σ of the image
+    /// observations, the adjustment's a posteriori σ0 for an empirical one.
+    pub sigma0: f64,
+}
+
+impl Default for CheckPointOptions {
+    fn default() -> Self {
+        Self {
+            refine: true,
+            max_iterations: 50,
+            sigma0: 1.0,
+        }
+    }
+}
+
+/// One evaluated check point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckPointResult {
+    pub id: u64,
+    pub reference: Point3<f64>,
+    /// Intersected from the adjusted orientations.
+    pub estimated: Point3<f64>,
+    /// `estimated − reference` (map units).
+    pub delta: Vector3<f64>,
+    /// Number of rays (observations) used.
+    pub rays: usize,
+    /// The largest angle between two of the lines from the projection centres to `estimated`
+    /// (rad, in `[0, π/2]`), as DBAT's "Point Angles".
+    pub max_angle: f64,
+    /// σ of X, Y, Z of `estimated` propagated from the image σ, scaled by
+    /// [`CheckPointOptions::sigma0`] (map units; orientations taken as exact).
+    pub sigma: [f64; 3],
+    /// RMS of the image residuals at `estimated` (mm, per coordinate, unweighted).
+    pub image_rms_mm: f64,
+    /// Gauss–Newton iterations of the refinement (0 without it).
+    pub iterations: usize,
+}
+
+/// All check points of a network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckPointSummary {
+    /// In the order of the check points given.
+    pub points: Vec<CheckPointResult>,
+    /// RMS of `delta` per axis: `sqrt(Σ δ_k² / n)`.
+    pub rms: [f64; 3],
+    /// RMS of `|delta|`: `sqrt(Σ |δ|² / n)`.
+    pub rms_length: f64,
+    /// The largest `|δ_k|` per axis.
+    pub max_abs: [f64; 3],
+}
+
+/// Why a check point could not be evaluated.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CheckPointError {
+    #[error("no check points to evaluate")]
+    NoCheckPoints,
+    #[error("check point {id} has a non-finite reference coordinate")]
+    InvalidReference { id: u64 },
+    #[error(
+        "check observation {observation} refers to check point index {point}, but there are {count} check points"
+    )]
+    UnknownCheckPoint {
+        observation: usize,
+        point: usize,
+        count: usize,
+    },
+    #[error(
+        "check observation {observation} (check point {id}) refers to image index {image} that does not exist"
+    )]
+    UnknownImage {
+        observation: usize,
+        id: u64,
+        image: usize,
+    },
+    #[error("image `{image}` refers to camera {camera} that does not exist")]
+    UnknownCamera { image: String, camera: usize },
+    #[error("check point {id}, image `{image}`: the observation has a σ ≤ 0 or not finite ({sigma_mm} mm)")]
+    InvalidSigma {
+        id: u64,
+        image: String,
+        sigma_mm: f64,
+    },
+    #[error("check point {id} is seen by {rays} image(s): an intersection needs at least 2")]
+    TooFewRays { id: u64, rays: usize },
+    #[error("check point {id} could not be intersected: {source}")]
+    Intersection {
+        id: u64,
+        #[source]
+        source: InitError,
+    },
+    #[error("check point {id} lies behind image(s) {images:?}")]
+    BehindCamera { id: u64, images: Vec<String> },
+    #[error(
+        "check point {id}: the refinement did not converge in {iterations} iterations (last step {step:.3e} map units)"
+    )]
+    NotConverged {
+        id: u64,
+        iterations: usize,
+        step: f64,
+    },
+}
+
+/// Intersects every check point (`check_points[k]` has the observations `o` with
+/// `o.point == k`; `o.image` indexes `network.images`) with the network's current
+/// orientations and compares it with its reference (see the module doc).
+///
+/// The first check point that cannot be evaluated is an error naming it.
+pub fn evaluate_check_points(
+    network: &Network,
+    check_points: &[CheckPoint],
+    observations: &[Observation],
+    options: &CheckPointOptions,
+) -> Result<CheckPointSummary, CheckPointError> {
+    if check_points.is_empty() {
+        return Err(CheckPointError::NoCheckPoints);
+    }
+    let mut per_point: Vec<Vec<&Observation>> = vec![Vec::new(); check_points.len()];
+    for (k, o) in observations.iter().enumerate() {
+        let Some(list) = per_point.get_mut(o.point) else {
+            return Err(CheckPointError::UnknownCheckPoint {
+                observation: k,
+                point: o.point,
+                count: check_points.len(),
+            });
+        };
+        if o.image >= network.images.len() {
+            return Err(CheckPointError::UnknownImage {
+                observation: k,
+                id: check_points[o.point].id,
+                image: o.image,
+            });
+        }
+        list.push(o);
+    }
+    let points = check_points
+        .iter()
+        .zip(&per_point)
+        .map(|(cp, obs)| evaluate_one(network, cp, obs, options))
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = points.len() as f64;
+    let mut rms = [0.0; 3];
+    let mut max_abs = [0.0_f64; 3];
+    for p in &points {
+        for k in 0..3 {
+            rms[k] += p.delta[k] * p.delta[k];
+            max_abs[k] = max_abs[k].max(p.delta[k].abs());
+        }
+    }
+    let rms_length = ((rms[0] + rms[1] + rms[2]) / n).sqrt();
+    let rms = rms.map(|s| (s / n).sqrt());
+    Ok(CheckPointSummary {
+        points,
+        rms,
+        rms_length,
+        max_abs,
+    })
+}
+
+/// The residuals and `∂r/∂X` of one observation at `x` (`None`: behind the camera).
+fn residual_at(
+    network: &Network,
+    o: &Observation,
+    x: &Point3<f64>,
+) -> Option<([f64; 2], [f64; 6])> {
+    let im = &network.images[o.image];
+    let cam = &network.cameras[im.camera];
+    let q = im.rot_cam_from_map.into_inner();
+    let res = ImagePoint {
+        sensor_mm: o.sensor_mm,
+        affinity: cam.affinity,
+    };
+    let mut r = [0.0; 2];
+    let mut j = [0.0; 6];
+    let mut slots = [None, None, None, Some(&mut j[..])];
+    res.evaluate(
+        &[
+            &cam.iop,
+            &[q.w, q.i, q.j, q.k],
+            im.centre_in_map.coords.as_slice(),
+            x.coords.as_slice(),
+        ],
+        &mut r,
+        Some(&mut slots),
+    )
+    .ok()?;
+    Some((r, j))
+}
+
+/// `Σ JᵀJ/σ²`, `Σ Jᵀr/σ²` and `Σ |r|²` at `x`, or the images the point is behind.
+fn normals(
+    network: &Network,
+    obs: &[&Observation],
+    x: &Point3<f64>,
+) -> Result<(Matrix3<f64>, Vector3<f64>, f64), Vec<String>> {
+    let mut n = Matrix3::zeros();
+    let mut g = Vector3::zeros();
+    let mut sum2 = 0.0;
+    let mut behind = Vec::new();
+    for o in obs {
+        let Some((r, j)) = residual_at(network, o, x) else {
+            behind.push(network.images[o.image].name.clone());
+            continue;
+        };
+        let w = 1.0 / (o.sigma_mm * o.sigma_mm);
+        for i in 0..2 {
+            let row = Vector3::new(j[3 * i], j[3 * i + 1], j[3 * i + 2]);
+            n += row * row.transpose() * w;
+            g += row * (r[i] * w);
+            sum2 += r[i] * r[i];
+        }
+    }
+    if behind.is_empty() {
+        Ok((n, g, sum2))
+    } else {
+        Err(behind)
+    }
+}
+
+/// The largest angle between two of the lines from the projection centres to `x` (rad, in
+/// `[0, π/2]` as [`crate::Intersection::max_angle`]). DBAT's "Point Angles" are these angles at
+/// the estimated point (they differ from the angles of the measured rays by the image
+/// residuals).
+fn max_angle(network: &Network, obs: &[&Observation], x: &Point3<f64>) -> f64 {
+    let units: Vec<Vector3<f64>> = obs
+        .iter()
+        .map(|o| (x - network.images[o.image].centre_in_map).normalize())
+        .collect();
+    let mut largest: f64 = 0.0;
+    for (i, a) in units.iter().enumerate() {
+        for b in &units[i + 1..] {
+            largest = largest.max(a.cross(b).norm().atan2(a.dot(b).abs()));
+        }
+    }
+    largest
+}
+
+fn evaluate_one(
+    network: &Network,
+    cp: &CheckPoint,
+    obs: &[&Observation],
+    options: &CheckPointOptions,
+) -> Result<CheckPointResult, CheckPointError> {
+    let id = cp.id;
+    if !cp.reference.coords.iter().all(|c| c.is_finite()) {
+        return Err(CheckPointError::InvalidReference { id });
+    }
+    if obs.len() < 2 {
+        return Err(CheckPointError::TooFewRays {
+            id,
+            rays: obs.len(),
+        });
+    }
+    let mut rays = Vec::with_capacity(obs.len());
+    for o in obs {
+        let im = &network.images[o.image];
+        let Some(cam) = network.cameras.get(im.camera) else {
+            return Err(CheckPointError::UnknownCamera {
+                image: im.name.clone(),
+                camera: im.camera,
+            });
+        };
+        if !(o.sigma_mm.is_finite() && o.sigma_mm > 0.0) {
+            return Err(CheckPointError::InvalidSigma {
+                id,
+                image: im.name.clone(),
+                sigma_mm: o.sigma_mm,
+            });
+        }
+        let (xy, _) = corrected_image_point(&cam.iop, o.sensor_mm, cam.affinity);
+        let d_cam = Vector3::new(xy[0], xy[1], -cam.iop[io::C]);
+        rays.push((im.centre_in_map, im.rot_cam_from_map.inverse() * d_cam));
+    }
+    let geometric =
+        intersect(&rays).map_err(|source| CheckPointError::Intersection { id, source })?;
+    let behind_names = |idx: &[usize]| {
+        idx.iter()
+            .map(|&k| network.images[obs[k].image].name.clone())
+            .collect()
+    };
+    if !geometric.behind.is_empty() {
+        return Err(CheckPointError::BehindCamera {
+            id,
+            images: behind_names(&geometric.behind),
+        });
+    }
+    let behind = |images| CheckPointError::BehindCamera { id, images };
+    let singular = || CheckPointError::Intersection {
+        id,
+        source: InitError::ParallelRays,
+    };
+    let mut x = geometric.point_in_map;
+    let mut iterations = 0;
+    if options.refine {
+        let mut converged = false;
+        let mut last_step = f64::INFINITY;
+        while iterations < options.max_iterations {
+            let (n, g, _) = normals(network, obs, &x).map_err(behind)?;
+            let step = -n.cholesky().ok_or_else(singular)?.solve(&g);
+            x += step;
+            iterations += 1;
+            last_step = step.norm();
+            // The step below 1e-8 of the point's σ ((stepᵀ N step)^½), or at the rounding
+            // level of the coordinates (map coordinates of 10⁶ m round at ~1e-10 m).
+            if step.dot(&(n * step)) < 1e-16 || last_step <= 16.0 * f64::EPSILON * x.coords.norm() {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return Err(CheckPointError::NotConverged {
+                id,
+                iterations,
+                step: last_step,
+            });
+        }
+    }
+    let (n, _, sum2) = normals(network, obs, &x).map_err(behind)?;
+    let q = n.try_inverse().ok_or_else(singular)?;
+    let s0 = options.sigma0;
+    Ok(CheckPointResult {
+        id,
+        reference: cp.reference,
+        estimated: x,
+        delta: x - cp.reference,
+        rays: obs.len(),
+        max_angle: max_angle(network, obs, &x),
+        sigma: [0, 1, 2].map(|k| s0 * q[(k, k)].sqrt()),
+        image_rms_mm: (sum2 / (2 * obs.len()) as f64).sqrt(),
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::look_at;
+    use nalgebra::UnitQuaternion;
+    use orient_ba::models::camera::{io, Affinity};
+    use orient_ba::models::network::{Camera, Image};
+
+    /// Four nadir-ish images over a flat area, camera with distortion and model-3 affinity.
+    fn network() -> Network {
+        let mut iop = [0.0; io::SIZE];
+        iop[io::C] = 120.0;
+        iop[io::XP] = 26.5;
+        iop[io::YP] = 38.8;
+        iop[io::K1] = 2e-6;
+        iop[io::P1] = 1e-6;
+        iop[io::B1] = 1e-4;
+        iop[io::B2] = -2e-4;
+        let mut net = Network {
+            cameras: vec![Camera {
+                name: "aerial".into(),
+                iop,
+                estimate: [false; io::SIZE],
+                pixel_mm: [0.006, 0.006],
+                affinity: Affinity::ScaleBeforeDistortion,
+            }],
+            ..Network::default()
+        };
+        for (k, (x, y)) in [(0.0, 0.0), (400.0, 0.0), (0.0, 300.0), (400.0, 300.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let centre = Point3::new(x, y, 1800.0);
+            let pose = look_at(centre, Point3::new(x + 10.0, y - 5.0, 0.0), 0.3 * k as f64);
+            net.images.push(Image {
+                name: format!("im{k}"),
+                camera: 0,
+                rot_cam_from_map: UnitQuaternion::from_matrix(&pose.rot_cam_from_map),
+                centre_in_map: centre,
+            });
+        }
+        net
+    }
+
+    /// The sensor point of `x` in image `k`: project, then invert the correction by a
+    /// fixed-point iteration on `corrected_image_point`.
+    fn observe(net: &Network, k: usize, x: &Point3<f64>, sigma_mm: f64) -> Observation {
+        let im = &net.images[k];
+        let cam = &net.cameras[0];
+        let p = im.rot_cam_from_map * (x - im.centre_in_map);
+        let c = cam.iop[io::C];
+        let ideal = [-c * p.x / p.z, -c * p.y / p.z];
+        let mut sensor = [ideal[0] + cam.iop[io::XP], cam.iop[io::YP] - ideal[1]];
+        for _ in 0..100 {
+            let (l, _) = corrected_image_point(&cam.iop, sensor, cam.affinity);
+            sensor[0] -= l[0] - ideal[0];
+            sensor[1] += l[1] - ideal[1];
+        }
+        Observation {
+            image: k,
+            point: 0,
+            sensor_mm: sensor,
+            sigma_mm,
+        }
+    }
+
+    #[test]
+    fn exact_observations_give_the_true_point_and_the_reference_offset() {
+        let net = network();
+        let truth = Point3::new(180.0, 120.0, 140.0);
+        let mut obs: Vec<_> = (0..4).map(|k| observe(&net, k, &truth, 0.003)).collect();
+        let second = Point3::new(260.0, 90.0, 138.0);
+        for k in 1..4 {
+            obs.push(Observation {
+                point: 1,
+                ..observe(&net, k, &second, 0.006)
+            });
+        }
+        let check = [
+            CheckPoint {
+                id: 351,
+                reference: truth + Vector3::new(0.1, -0.2, 0.3),
+            },
+            CheckPoint {
+                id: 410,
+                reference: second,
+            },
+        ];
+        for refine in [true, false] {
+            let s = evaluate_check_points(
+                &net,
+                &check,
+                &obs,
+                &CheckPointOptions {
+                    refine,
+                    ..CheckPointOptions::default()
+                },
+            )
+            .unwrap();
+            let p = &s.points[0];
+            assert_eq!((p.id, p.rays), (351, 4));
+            assert!((p.estimated - truth).norm() < 1e-6, "{:?}", p.estimated);
+            // estimated − reference.
+            assert!((p.delta - Vector3::new(-0.1, 0.2, -0.3)).norm() < 1e-6);
+            assert!(p.image_rms_mm < 1e-9);
+            assert_eq!(s.points[1].rays, 3);
+            assert!(s.points[1].delta.norm() < 1e-6);
+            let expect = [0.1, 0.2, 0.3].map(|d: f64| (d * d / 2.0).sqrt());
+            for (rms, e) in s.rms.iter().zip(expect) {
+                assert!((rms - e).abs() < 1e-6);
+            }
+            assert!((s.rms_length - (0.14_f64 / 2.0).sqrt()).abs() < 1e-6);
+            // Base/height ≈ 0.2: the height is worse than the planimetry.
+            assert!(
+                p.sigma[2] > 2.0 * p.sigma[0] && p.sigma[0] > 0.0,
+                "{:?}",
+                p.sigma
+            );
+        }
+    }
+
+    #[test]
+    fn the_refinement_is_the_weighted_image_space_estimate() {
+        let net = network();
+        let truth = Point3::new(150.0, 100.0, 139.0);
+        // Perturbed observations with unequal σ: the weighted estimate differs from the
+        // geometric one, and it zeroes the weighted gradient.
+        let mut obs: Vec<_> = (0..4).map(|k| observe(&net, k, &truth, 0.003)).collect();
+        for (k, o) in obs.iter_mut().enumerate() {
+            o.sensor_mm[0] += [0.004, -0.003, 0.002, 0.005][k];
+            o.sensor_mm[1] += [-0.002, 0.004, 0.003, -0.001][k];
+            o.sigma_mm = [0.003, 0.006, 0.003, 0.006][k];
+        }
+        let check = [CheckPoint {
+            id: 1,
+            reference: truth,
+        }];
+        let options = CheckPointOptions::default();
+        let refined = evaluate_check_points(&net, &check, &obs, &options).unwrap();
+        let plain = evaluate_check_points(
+            &net,
+            &check,
+            &obs,
+            &CheckPointOptions {
+                refine: false,
+                ..options
+            },
+        )
+        .unwrap();
+        let (a, b) = (&refined.points[0], &plain.points[0]);
+        assert!((a.estimated - b.estimated).norm() > 1e-3);
+        assert!(a.iterations >= 1);
+        let refs: Vec<&Observation> = obs.iter().collect();
+        let (n, g, _) = normals(&net, &refs, &a.estimated).unwrap();
+        let q = n.try_inverse().unwrap();
+        assert!(g.dot(&(q * g)).sqrt() < 1e-8, "gradient {g:?}");
+        // σ0 scales the propagated σ.
+        let scaled = evaluate_check_points(
+            &net,
+            &check,
+            &obs,
+            &CheckPointOptions {
+                sigma0: 2.0,
+                ..options
+            },
+        )
+        .unwrap();
+        assert!((scaled.points[0].sigma[2] - 2.0 * a.sigma[2]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn errors_name_the_check_point() {
+        let net = network();
+        let truth = Point3::new(150.0, 100.0, 139.0);
+        let check = [CheckPoint {
+            id: 351,
+            reference: truth,
+        }];
+        let one = [observe(&net, 0, &truth, 0.003)];
+        let options = CheckPointOptions::default();
+        let err = evaluate_check_points(&net, &check, &one, &options).unwrap_err();
+        assert_eq!(err, CheckPointError::TooFewRays { id: 351, rays: 1 });
+        assert!(
+            err.to_string()
+                .contains("check point 351 is seen by 1 image"),
+            "{err}"
+        );
+        let err = evaluate_check_points(&net, &check, &[], &options).unwrap_err();
+        assert_eq!(err, CheckPointError::TooFewRays { id: 351, rays: 0 });
+        let mut bad = vec![
+            observe(&net, 0, &truth, 0.003),
+            observe(&net, 1, &truth, 0.003),
+        ];
+        bad[1].point = 3;
+        assert!(matches!(
+            evaluate_check_points(&net, &check, &bad, &options),
+            Err(CheckPointError::UnknownCheckPoint {
+                observation: 1,
+                point: 3,
+                count: 1
+            })
+        ));
+        bad[1].point = 0;
+        bad[1].image = 9;
+        assert!(matches!(
+            evaluate_check_points(&net, &check, &bad, &options),
+            Err(CheckPointError::UnknownImage {
+                id: 351,
+                image: 9,
+                ..
+            })
+        ));
+        bad[1].image = 1;
+        bad[1].sigma_mm = 0.0;
+        assert!(matches!(
+            evaluate_check_points(&net, &check, &bad, &options),
+            Err(CheckPointError::InvalidSigma { id: 351, .. })
+        ));
+        assert_eq!(
+            evaluate_check_points(&net, &[], &[], &options),
+            Err(CheckPointError::NoCheckPoints)
+        );
+        let nan = [CheckPoint {
+            id: 7,
+            reference: Point3::new(f64::NAN, 0.0, 0.0),
+        }];
+        assert_eq!(
+            evaluate_check_points(&net, &nan, &[], &options),
+            Err(CheckPointError::InvalidReference { id: 7 })
+        );
+    }
+}
