@@ -7,11 +7,15 @@ use anyhow::{bail, Context, Result};
 use orient_ba::models::camera::io;
 use orient_ba::models::network::{AdjustmentResult, Network};
 use orient_ba::Options;
-use orient_calib::{bootstrap, high_io_correlations, text_report, NetworkOptions};
+use orient_calib::{
+    bootstrap, evaluate_check_points, high_io_correlations, text_report, CheckPointLine,
+    CheckPointOptions, NetworkOptions,
+};
 
 pub fn run(
     project: &Path,
     control: Option<&Path>,
+    check_points_in_adjustment: bool,
     threads: usize,
     json: bool,
     report: Option<&Path>,
@@ -20,6 +24,8 @@ pub fn run(
     let is_xml = project
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
+    let mut check = None;
+    let mut check_in_adjustment: Vec<(u64, [f64; 3], Option<usize>)> = Vec::new();
     let (title, mut net) = if is_xml {
         let script = orient_io::dbat::read_dbat_script(project)?;
         script.validate()?;
@@ -28,7 +34,22 @@ pub fn run(
             .name
             .clone()
             .unwrap_or_else(|| project.display().to_string());
-        let mut net = script.to_network()?.network;
+        let dbat = script.to_network()?;
+        let mut net = if check_points_in_adjustment {
+            let (net, index) = dbat.network_with_check_points();
+            check_in_adjustment = dbat
+                .check_points
+                .iter()
+                .zip(index)
+                .map(|((&id, &pos), k)| (id, pos, k))
+                .collect();
+            net
+        } else {
+            if !dbat.check_points.is_empty() {
+                check = Some((dbat.check_point_list(), dbat.check_observations.clone()));
+            }
+            dbat.network
+        };
         bootstrap(&mut net, &NetworkOptions::default())
             .with_context(|| format!("{}: initial values", project.display()))?;
         (title, net)
@@ -56,20 +77,60 @@ pub fn run(
     let result = net
         .adjust(&options)
         .with_context(|| format!("{}: adjustment", project.display()))?;
+    // Check points: never in the adjustment; intersected afterwards and compared.
+    let mut lines = Vec::new();
+    if let Some((points, observations)) = &check {
+        let options = CheckPointOptions {
+            sigma0: result.sigma0,
+            ..CheckPointOptions::default()
+        };
+        let summary = evaluate_check_points(&net, points, observations, &options)
+            .with_context(|| format!("{}: check points", project.display()))?;
+        lines = summary
+            .points
+            .iter()
+            .map(|p| CheckPointLine {
+                id: p.id,
+                delta: p.delta.into(),
+            })
+            .collect();
+    }
+    for (id, reference, k) in check_in_adjustment {
+        let Some(k) = k else {
+            bail!(
+                "{}: check point {id} is seen by fewer than 2 images",
+                project.display()
+            );
+        };
+        let p = net.points[k].position;
+        lines.push(CheckPointLine {
+            id,
+            delta: [p.x - reference[0], p.y - reference[1], p.z - reference[2]],
+        });
+    }
     let seconds = start.elapsed().as_secs_f64();
-    let text = text_report(&title, &net, &result, &[], seconds);
+    let text = text_report(&title, &net, &result, &lines, seconds);
     if let Some(path) = report {
         orient_io::write_atomically(path, text.as_bytes())?;
     }
     if json {
-        println!("{}", to_json(&net, &result, seconds));
+        println!("{}", to_json(&net, &result, &lines, seconds));
     } else {
         print!("{text}");
     }
     Ok(())
 }
 
-fn to_json(net: &Network, result: &AdjustmentResult, seconds: f64) -> serde_json::Value {
+fn to_json(
+    net: &Network,
+    result: &AdjustmentResult,
+    check_points: &[CheckPointLine],
+    seconds: f64,
+) -> serde_json::Value {
+    let check: Vec<serde_json::Value> = check_points
+        .iter()
+        .map(|c| serde_json::json!({"id": c.id, "dx": c.delta[0], "dy": c.delta[1], "dz": c.delta[2]}))
+        .collect();
     const KEYS: [&str; io::SIZE] = [
         "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
     ];
@@ -108,7 +169,7 @@ fn to_json(net: &Network, result: &AdjustmentResult, seconds: f64) -> serde_json
         "termination": result.summary.termination.name(),
         "image_rms_mm": result.image_rms_mm,
         "cameras": cameras,
-        "check_points": [],
+        "check_points": check,
         "seconds": seconds,
     })
 }

@@ -40,6 +40,10 @@ enum Command {
         /// Control points for a PhotoModeler export (`id, x, y, z [, σ]`).
         #[arg(long, value_name = "FILE")]
         control: Option<PathBuf>,
+        /// Adjust check points as tie points and compare their estimates (DBAT's treatment);
+        /// by default they stay out of the adjustment and are intersected afterwards.
+        #[arg(long)]
+        check_points_in_adjustment: bool,
         /// Worker threads (0 = all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -145,12 +149,14 @@ fn run(cli: Cli) -> Result<()> {
         Command::Adjust {
             project,
             control,
+            check_points_in_adjustment,
             threads,
             json,
             report,
         } => adjust::run(
             &project,
             control.as_deref(),
+            check_points_in_adjustment,
             threads,
             json,
             report.as_deref(),

@@ -26,13 +26,19 @@ fn camcal_json_and_report() {
         "--report",
         report.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     let sigma0 = v["sigma0"].as_f64().unwrap();
     assert!((sigma0 - 1.6148).abs() < 1.6148 * 5e-4, "σ0 {sigma0}");
     assert_eq!(v["redundancy"], 3725);
     let cam = &v["cameras"][0];
-    for key in ["c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2"] {
+    for key in [
+        "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
+    ] {
         assert!(cam[key].is_number(), "{key} missing: {cam}");
         assert!(cam["sigma"].get(key).is_some(), "sigma.{key} missing");
     }
@@ -44,7 +50,11 @@ fn camcal_json_and_report() {
 }
 
 /// A copy of the camcal project with `edit` applied to one of its tables.
-fn broken_copy(test: &str, table: &str, edit: impl Fn(&str) -> String) -> Option<std::path::PathBuf> {
+fn broken_copy(
+    test: &str,
+    table: &str,
+    edit: impl Fn(&str) -> String,
+) -> Option<std::path::PathBuf> {
     let xml = common::shared_data("dbat/script/camcaldemo/camcaldemo.xml")?;
     let src = xml.parent().unwrap();
     let dir = common::scratch_dir(test);
@@ -113,4 +123,35 @@ fn unknown_image_id_is_named() {
         return;
     };
     assert_fails_with(&xml, &["99"]);
+}
+
+#[test]
+fn sxb_check_points_in_json() {
+    let Some(xml) = common::shared_data("dbat/script/sxb/sxb.xml") else {
+        return;
+    };
+    for (flag, sigma0, dz_351) in [
+        (None, 1.16520, -0.4653),
+        (Some("--check-points-in-adjustment"), 1.1786, -0.459),
+    ] {
+        let mut args = vec!["adjust", xml.to_str().unwrap(), "--json"];
+        args.extend(flag);
+        let out = orient(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let s0 = v["sigma0"].as_f64().unwrap();
+        assert!((s0 - sigma0).abs() < sigma0 * 5e-4, "{flag:?}: σ0 {s0}");
+        let cps = v["check_points"].as_array().unwrap();
+        assert_eq!(cps.len(), 2);
+        let p351 = cps.iter().find(|c| c["id"] == 351).expect("point 351");
+        let dz = p351["dz"].as_f64().unwrap();
+        assert!((dz - dz_351).abs() < 1e-3, "{flag:?}: dz {dz}");
+        for key in ["dx", "dy", "dz"] {
+            assert!(p351[key].is_number());
+        }
+    }
 }
