@@ -48,7 +48,12 @@ pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Boot
         .points
         .iter()
         .enumerate()
-        .filter(|(_, p)| !matches!(p.kind, PointKind::Tie))
+        .filter(|(_, p)| {
+            matches!(
+                p.kind,
+                PointKind::ControlFixed | PointKind::ControlWeighted { .. }
+            )
+        })
         .map(|(k, p)| (k, p.reference))
         .collect();
     let init: InitialNetwork<usize, usize> = initial_network(&rays, &control, options)?;
@@ -77,7 +82,10 @@ pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Boot
     }
     let mut intersected = 0;
     for (&k, p) in &init.points {
-        if matches!(network.points[k].kind, PointKind::Tie) {
+        if matches!(
+            network.points[k].kind,
+            PointKind::Tie | PointKind::Datum { .. }
+        ) {
             network.points[k].position = p.point_in_map;
             intersected += 1;
         }

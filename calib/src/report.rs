@@ -80,7 +80,12 @@ pub fn text_report(
     let control = net
         .points
         .iter()
-        .filter(|p| !matches!(p.kind, PointKind::Tie))
+        .filter(|p| {
+            matches!(
+                p.kind,
+                PointKind::ControlFixed | PointKind::ControlWeighted { .. }
+            )
+        })
         .count();
     let _ = writeln!(
         s,

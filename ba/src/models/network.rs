@@ -58,6 +58,9 @@ pub enum PointKind {
     ControlFixed,
     /// Control point observed with σ per axis (map units).
     ControlWeighted { sigma: [f64; 3] },
+    /// A tie point some of whose coordinates are held at their current values to define the
+    /// datum (minimal constraints; see [`Network::set_minimal_datum`]).
+    Datum { fixed: [bool; 3] },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -176,12 +179,26 @@ impl Network {
         }
         let mut points = Vec::with_capacity(self.points.len());
         for p in &self.points {
-            let id = problem
-                .add_parameter_block_on(p.position.coords.as_slice(), Arc::new(Euclidean(3)))?;
+            let manifold: Arc<dyn crate::manifold::Manifold> = match p.kind {
+                PointKind::Datum { fixed } if fixed.iter().any(|&f| f) => {
+                    let idx: Vec<usize> = (0..3).filter(|&a| fixed[a]).collect();
+                    Arc::new(Subset::new(3, &idx))
+                }
+                _ => Arc::new(Euclidean(3)),
+            };
+            let id = problem.add_parameter_block_on(p.position.coords.as_slice(), manifold)?;
             problem.set_block_name(id, format!("point {}", p.id), &["X", "Y", "Z"]);
             match p.kind {
                 PointKind::ControlFixed => problem.set_block_state(id, BlockState::Fixed),
                 PointKind::Tie => problem.set_block_state(id, BlockState::Eliminated),
+                PointKind::Datum { fixed } => problem.set_block_state(
+                    id,
+                    if fixed == [true; 3] {
+                        BlockState::Fixed
+                    } else {
+                        BlockState::Eliminated
+                    },
+                ),
                 PointKind::ControlWeighted { sigma } => {
                     problem.set_block_state(id, BlockState::Eliminated);
                     if sigma.iter().any(|&s| !is_positive(s)) {
@@ -277,6 +294,49 @@ impl Network {
         }
     }
 
+    /// A free network with the minimal datum of 7 coordinates: every control point becomes a
+    /// tie point; point `a` is held in X, Y, Z (translation), point `b` in X, Y, Z (scale and
+    /// two rotations), and point `c` in the one coordinate that the remaining rotation, about
+    /// the line a–b, moves most. The datum fixes the current coordinates of those points.
+    /// σ0 and every datum-invariant quantity (the interior orientation among them) do not
+    /// depend on which points are chosen.
+    pub fn set_minimal_datum(&mut self, a: usize, b: usize, c: usize) -> Result<(), BaError> {
+        let n = self.points.len();
+        if a >= n || b >= n || c >= n || a == b || b == c || a == c {
+            return Err(BaError::ParameterBlock {
+                block: a.max(b).max(c),
+                message: format!(
+                    "a minimal datum needs three distinct points of {n}, got {a}, {b}, {c}"
+                ),
+            });
+        }
+        let (pa, pb, pc) = (
+            self.points[a].position,
+            self.points[b].position,
+            self.points[c].position,
+        );
+        let axis = (pb - pa).normalize();
+        let motion = axis.cross(&(pc - pa));
+        if motion.norm() < 1e-9 * (pc - pa).norm().max(1.0) {
+            return Err(BaError::ParameterBlock {
+                block: c,
+                message: "the three datum points are collinear".into(),
+            });
+        }
+        let k = (0..3)
+            .max_by(|&i, &j| motion[i].abs().total_cmp(&motion[j].abs()))
+            .unwrap_or(2);
+        for p in &mut self.points {
+            p.kind = PointKind::Tie;
+        }
+        self.points[a].kind = PointKind::Datum { fixed: [true; 3] };
+        self.points[b].kind = PointKind::Datum { fixed: [true; 3] };
+        let mut fixed = [false; 3];
+        fixed[k] = true;
+        self.points[c].kind = PointKind::Datum { fixed };
+        Ok(())
+    }
+
     /// Adjusts the network in place and returns its statistics.
     pub fn adjust(&mut self, options: &Options) -> Result<AdjustmentResult, BaError> {
         let (mut problem, blocks) = self.build()?;
@@ -355,7 +415,23 @@ impl Network {
                 )
             })
             .collect();
-        let point_sigma = blocks.points.iter().map(|&id| diag3(q.block(id))).collect();
+        let point_sigma = blocks
+            .points
+            .iter()
+            .zip(&self.points)
+            .map(|(&id, p)| {
+                let c = q.block(id)?;
+                let free: Vec<usize> = match p.kind {
+                    PointKind::Datum { fixed } => (0..3).filter(|&a| !fixed[a]).collect(),
+                    _ => vec![0, 1, 2],
+                };
+                let mut out = [0.0; 3];
+                for (k, &axis) in free.iter().enumerate().take(c.nrows()) {
+                    out[axis] = (s2 * c[(k, k)]).sqrt();
+                }
+                Some(out)
+            })
+            .collect();
 
         let mut residuals_mm = Vec::with_capacity(self.observations.len());
         let mut sum2 = 0.0;
@@ -574,5 +650,52 @@ mod tests {
             err.contains("camera `test` c"),
             "the focal length is named: {err}"
         );
+    }
+
+    #[test]
+    fn sigma0_and_interior_orientation_do_not_depend_on_the_minimal_datum() {
+        let (_, start) = synthetic(0.0005);
+        let run = |a: usize, b: usize, c: usize| {
+            let mut net = start.clone();
+            net.set_minimal_datum(a, b, c).unwrap();
+            let tight = Options {
+                max_num_iterations: 200,
+                function_tolerance: 1e-14,
+                parameter_tolerance: 1e-14,
+                ..Options::default()
+            };
+            let r = net.adjust(&tight).unwrap();
+            (r, net.cameras[0].iop)
+        };
+        let (ra, ia) = run(0, 1, 2);
+        let (rb, ib) = run(40, 55, 71);
+        assert_eq!(ra.redundancy, rb.redundancy);
+        assert_eq!(ra.num_unknowns, 7 + 12 * 6 + 80 * 3 - 7);
+        assert!(
+            (ra.sigma0 - rb.sigma0).abs() < 1e-9 * ra.sigma0,
+            "{} vs {}",
+            ra.sigma0,
+            rb.sigma0
+        );
+        for i in 0..io::SIZE {
+            assert!(
+                (ia[i] - ib[i]).abs() <= 1e-8 * ia[i].abs().max(1e-6),
+                "{}: {} vs {}",
+                io::NAMES[i],
+                ia[i],
+                ib[i]
+            );
+            match (ra.camera_sigma[0][i], rb.camera_sigma[0][i]) {
+                (Some(x), Some(y)) => {
+                    assert!((x - y).abs() < 1e-6 * x, "σ {}: {x} vs {y}", io::NAMES[i])
+                }
+                (None, None) => {}
+                other => panic!("{other:?}"),
+            }
+        }
+        // Fully held datum points have no σ; the third reports σ 0 in its held coordinate.
+        assert!(ra.point_sigma[0].is_none() && ra.point_sigma[1].is_none());
+        let third = ra.point_sigma[2].unwrap();
+        assert_eq!(third.iter().filter(|&&v| v == 0.0).count(), 1, "{third:?}");
     }
 }
