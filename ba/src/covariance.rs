@@ -119,8 +119,10 @@ pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
 /// Largest reduced system analysed by eigenvalues (O(n³)); larger ones rely on the Cholesky.
 const MAX_EIGEN_SIZE: usize = 3000;
 /// Relative eigenvalue (of the Jacobi-scaled normal matrix) below which a direction counts as
-/// not determined: a condition number above 1e10.
-const RANK_TOLERANCE: f64 = 1e-10;
+/// not determined: a condition number above 1e12. (Exact defects show ~1e-16; observations of
+/// very different precision — a 10 µm scale bar beside 0.5 µm image points — reach 1e-11
+/// without being degenerate.)
+const RANK_TOLERANCE: f64 = 1e-12;
 
 /// Fails naming the parameters of every (nearly) singular direction of the reduced normal
 /// matrix `S` (Jacobi-scaled, so the threshold is relative to well-scaled unknowns).

@@ -18,6 +18,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, Point3, UnitQuaternion};
 
 use super::camera::{io, Affinity, ImagePoint, PointObservation};
+use super::priors::{Distance, Prior};
 use crate::covariance::{covariance, Covariance};
 use crate::error::BaError;
 use crate::manifold::{Euclidean, So3Quaternion, Subset};
@@ -89,6 +90,28 @@ pub struct Network {
     pub images: Vec<Image>,
     pub points: Vec<ObjectPoint>,
     pub observations: Vec<Observation>,
+    /// Measured distances between object points (scale bars).
+    pub distances: Vec<DistanceObservation>,
+    /// Priors on interior-orientation parameters (e.g. a lab calibration with σ).
+    pub io_priors: Vec<IoPrior>,
+}
+
+/// A measured distance between two object points (indices into `points`), map units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DistanceObservation {
+    pub a: usize,
+    pub b: usize,
+    pub distance: f64,
+    pub sigma: f64,
+}
+
+/// A prior on a camera's interior orientation: `mean` in [`io`] order, σ per parameter
+/// (`None`: no prior on that parameter).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IoPrior {
+    pub camera: usize,
+    pub mean: [f64; io::SIZE],
+    pub sigma: [Option<f64>; io::SIZE],
 }
 
 /// Where each part of the network sits in the [`Problem`].
@@ -100,6 +123,8 @@ pub struct NetworkBlocks {
     pub points: Vec<BlockId>,
     pub image_group: GroupId,
     pub control_group: GroupId,
+    pub distance_group: GroupId,
+    pub prior_group: GroupId,
 }
 
 /// Standard deviations and statistics after an adjustment.
@@ -143,6 +168,34 @@ impl Network {
         let mut problem = Problem::new();
         let image_group = problem.add_group("image points");
         let control_group = problem.add_group("control points");
+        let distance_group = problem.add_group("distances");
+        let prior_group = problem.add_group("priors");
+        // Points of a distance share a residual, so they cannot both be eliminated: keep them
+        // in the reduced system.
+        let mut in_distance = vec![false; self.points.len()];
+        for (k, d) in self.distances.iter().enumerate() {
+            for i in [d.a, d.b] {
+                match in_distance.get_mut(i) {
+                    Some(f) => *f = true,
+                    None => {
+                        return Err(BaError::ResidualBlock {
+                            residual: k,
+                            message: format!(
+                                "distance {k} refers to point index {i} that does not exist"
+                            ),
+                        })
+                    }
+                }
+            }
+            if !is_positive(d.sigma) || !is_positive(d.distance) || d.a == d.b {
+                return Err(BaError::ResidualBlock {
+                    residual: k,
+                    message: format!(
+                        "distance {k}: length and σ must be > 0 and the points distinct ({d:?})"
+                    ),
+                });
+            }
+        }
         let mut cameras = Vec::with_capacity(self.cameras.len());
         for cam in &self.cameras {
             let fixed: Vec<usize> = (0..io::SIZE).filter(|&i| !cam.estimate[i]).collect();
@@ -235,6 +288,54 @@ impl Network {
             }
             points.push(id);
         }
+        for (k, &id) in points.iter().enumerate() {
+            if in_distance[k] && problem.block_state(id) == BlockState::Eliminated {
+                problem.set_block_state(id, BlockState::Free);
+            }
+        }
+        for d in &self.distances {
+            problem.add_residual_block(
+                ResidualBlock::new(
+                    Distance {
+                        distance: d.distance,
+                    },
+                    &[points[d.a], points[d.b]],
+                )
+                .with_sigma(d.sigma)
+                .in_group(distance_group),
+            )?;
+        }
+        for (k, pr) in self.io_priors.iter().enumerate() {
+            let Some(&cam) = cameras.get(pr.camera) else {
+                return Err(BaError::ResidualBlock {
+                    residual: k,
+                    message: format!(
+                        "IO prior {k} refers to camera {} that does not exist",
+                        pr.camera
+                    ),
+                });
+            };
+            let mut w = vec![0.0; io::SIZE * io::SIZE];
+            for i in 0..io::SIZE {
+                if let Some(sig) = pr.sigma[i] {
+                    if !is_positive(sig) {
+                        return Err(BaError::ResidualBlock {
+                            residual: k,
+                            message: format!(
+                                "IO prior {k}: σ of {} must be > 0, got {sig}",
+                                io::NAMES[i]
+                            ),
+                        });
+                    }
+                    w[i * io::SIZE + i] = 1.0 / sig;
+                }
+            }
+            problem.add_residual_block(
+                ResidualBlock::new(Prior::new(&pr.mean), &[cam])
+                    .with_sqrt_information(w)
+                    .in_group(prior_group),
+            )?;
+        }
         for (k, o) in self.observations.iter().enumerate() {
             let (Some(im), Some(&pt)) = (self.images.get(o.image), points.get(o.point)) else {
                 return Err(BaError::ResidualBlock {
@@ -272,6 +373,8 @@ impl Network {
                 points,
                 image_group,
                 control_group,
+                distance_group,
+                prior_group,
             },
         ))
     }
@@ -362,10 +465,18 @@ impl Network {
         };
         let (image_cost, image_n) = group_cost(blocks.image_group).unwrap_or((0.0, 0));
         let (control_cost, control_n) = group_cost(blocks.control_group).unwrap_or((0.0, 0));
-        let num_observations = image_n + control_n;
+        let (distance_cost, distance_n) = group_cost(blocks.distance_group).unwrap_or((0.0, 0));
+        let (prior_cost, _) = group_cost(blocks.prior_group).unwrap_or((0.0, 0));
+        // A prior counts only the parameters it has a σ for.
+        let prior_n: usize = self
+            .io_priors
+            .iter()
+            .map(|p| p.sigma.iter().filter(|s| s.is_some()).count())
+            .sum();
+        let num_observations = image_n + control_n + distance_n + prior_n;
         let num_unknowns = summary.num_effective_parameters;
         let redundancy = num_observations.saturating_sub(num_unknowns);
-        let total = 2.0 * (image_cost + control_cost);
+        let total = 2.0 * (image_cost + control_cost + distance_cost + prior_cost);
         let sigma0 = if redundancy > 0 {
             (total / redundancy as f64).sqrt()
         } else {
@@ -697,5 +808,54 @@ mod tests {
         assert!(ra.point_sigma[0].is_none() && ra.point_sigma[1].is_none());
         let third = ra.point_sigma[2].unwrap();
         assert_eq!(third.iter().filter(|&&v| v == 0.0).count(), 1, "{third:?}");
+    }
+
+    #[test]
+    fn a_scale_bar_sets_the_scale_and_a_prior_holds_its_parameter() {
+        let (truth, mut net) = synthetic(0.0005);
+        // Control with a wrong scale (× 1.5) and a loose σ: only the scale bar knows better.
+        for p in net.points.iter_mut().take(4) {
+            p.reference = Point3::from(p.reference.coords * 1.5);
+            p.kind = PointKind::ControlWeighted { sigma: [0.05; 3] };
+        }
+        let (a, b) = (10, 60);
+        let true_length = (truth.points[b].position - truth.points[a].position).norm();
+        net.distances.push(DistanceObservation {
+            a,
+            b,
+            distance: true_length,
+            sigma: 1e-5,
+        });
+        let mut mean = truth.cameras[0].iop;
+        mean[io::C] += 0.01;
+        let mut sigma = [None; io::SIZE];
+        sigma[io::C] = Some(1e-7);
+        net.io_priors.push(IoPrior {
+            camera: 0,
+            mean,
+            sigma,
+        });
+        let r = net
+            .adjust(&Options {
+                max_num_iterations: 200,
+                ..Options::default()
+            })
+            .unwrap();
+        assert!(
+            r.summary.termination.is_converged(),
+            "{}",
+            r.summary.termination
+        );
+        let (c, d) = (20, 70);
+        let got = (net.points[d].position - net.points[c].position).norm();
+        let want = (truth.points[d].position - truth.points[c].position).norm();
+        assert!((got / want - 1.0).abs() < 1e-3, "scale {:.6}", got / want);
+        assert!(
+            (net.cameras[0].iop[io::C] - mean[io::C]).abs() < 1e-5,
+            "c {}",
+            net.cameras[0].iop[io::C]
+        );
+        assert_eq!(r.num_observations, 2 * 12 * 80 + 4 * 3 + 1 + 1);
+        assert!(r.point_sigma[a].is_some(), "scale-bar points are estimated");
     }
 }
