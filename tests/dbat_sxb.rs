@@ -25,7 +25,7 @@ use orient_ba::models::camera::io;
 use orient_ba::models::network::{AdjustmentResult, Network, PointKind};
 use orient_ba::Options;
 use orient_calib::{
-    bootstrap, evaluate_check_points, CheckPointError, CheckPointOptions, CheckPointSummary,
+    bootstrap, evaluate_check_points, CalibError, CheckPointOptions, CheckPointSummary,
     NetworkOptions,
 };
 use orient_io::dbat_network::DbatNetwork;
@@ -537,5 +537,5 @@ fn sxb_check_point_seen_once_is_named() {
     )
     .unwrap_err();
     println!("{err}");
-    assert_eq!(err, CheckPointError::TooFewRays { id: 410, rays: 1 });
+    assert_eq!(err, CalibError::CheckPointTooFewRays { id: 410, rays: 1 });
 }

@@ -23,15 +23,14 @@
 //! [`CheckPointSummary`] gives the RMS of `delta` per axis and the RMS of its length (DBAT's
 //! "Check point delta RMS").
 //!
-//! Errors are [`CheckPointError`], naming the check point (and the observation or image).
+//! Errors are [`CalibError`], naming the check point (and the observation or image).
 
 use nalgebra::{Matrix3, Point3, Vector3};
 use orient_ba::models::camera::{corrected_image_point, io, ImagePoint};
 use orient_ba::models::network::{Network, Observation};
 use orient_ba::Residual;
-use thiserror::Error;
 
-use crate::{intersect, InitError};
+use crate::{intersect, CalibError};
 
 /// A check point: its id and reference (surveyed) coordinates in map.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,57 +98,6 @@ pub struct CheckPointSummary {
     pub max_abs: [f64; 3],
 }
 
-/// Why a check point could not be evaluated.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum CheckPointError {
-    #[error("no check points to evaluate")]
-    NoCheckPoints,
-    #[error("check point {id} has a non-finite reference coordinate")]
-    InvalidReference { id: u64 },
-    #[error(
-        "check observation {observation} refers to check point index {point}, but there are {count} check points"
-    )]
-    UnknownCheckPoint {
-        observation: usize,
-        point: usize,
-        count: usize,
-    },
-    #[error(
-        "check observation {observation} (check point {id}) refers to image index {image} that does not exist"
-    )]
-    UnknownImage {
-        observation: usize,
-        id: u64,
-        image: usize,
-    },
-    #[error("image `{image}` refers to camera {camera} that does not exist")]
-    UnknownCamera { image: String, camera: usize },
-    #[error("check point {id}, image `{image}`: the observation has a σ ≤ 0 or not finite ({sigma_mm} mm)")]
-    InvalidSigma {
-        id: u64,
-        image: String,
-        sigma_mm: f64,
-    },
-    #[error("check point {id} is seen by {rays} image(s): an intersection needs at least 2")]
-    TooFewRays { id: u64, rays: usize },
-    #[error("check point {id} could not be intersected: {source}")]
-    Intersection {
-        id: u64,
-        #[source]
-        source: InitError,
-    },
-    #[error("check point {id} lies behind image(s) {images:?}")]
-    BehindCamera { id: u64, images: Vec<String> },
-    #[error(
-        "check point {id}: the refinement did not converge in {iterations} iterations (last step {step:.3e} map units)"
-    )]
-    NotConverged {
-        id: u64,
-        iterations: usize,
-        step: f64,
-    },
-}
-
 /// Intersects every check point (`check_points[k]` has the observations `o` with
 /// `o.point == k`; `o.image` indexes `network.images`) with the network's current
 /// orientations and compares it with its reference (see the module doc).
@@ -160,21 +108,21 @@ pub fn evaluate_check_points(
     check_points: &[CheckPoint],
     observations: &[Observation],
     options: &CheckPointOptions,
-) -> Result<CheckPointSummary, CheckPointError> {
+) -> Result<CheckPointSummary, CalibError> {
     if check_points.is_empty() {
-        return Err(CheckPointError::NoCheckPoints);
+        return Err(CalibError::NoCheckPoints);
     }
     let mut per_point: Vec<Vec<&Observation>> = vec![Vec::new(); check_points.len()];
     for (k, o) in observations.iter().enumerate() {
         let Some(list) = per_point.get_mut(o.point) else {
-            return Err(CheckPointError::UnknownCheckPoint {
+            return Err(CalibError::UnknownCheckPoint {
                 observation: k,
                 point: o.point,
                 count: check_points.len(),
             });
         };
         if o.image >= network.images.len() {
-            return Err(CheckPointError::UnknownImage {
+            return Err(CalibError::CheckPointUnknownImage {
                 observation: k,
                 id: check_points[o.point].id,
                 image: o.image,
@@ -289,13 +237,13 @@ fn evaluate_one(
     cp: &CheckPoint,
     obs: &[&Observation],
     options: &CheckPointOptions,
-) -> Result<CheckPointResult, CheckPointError> {
+) -> Result<CheckPointResult, CalibError> {
     let id = cp.id;
     if !cp.reference.coords.iter().all(|c| c.is_finite()) {
-        return Err(CheckPointError::InvalidReference { id });
+        return Err(CalibError::InvalidCheckPointReference { id });
     }
     if obs.len() < 2 {
-        return Err(CheckPointError::TooFewRays {
+        return Err(CalibError::CheckPointTooFewRays {
             id,
             rays: obs.len(),
         });
@@ -304,13 +252,13 @@ fn evaluate_one(
     for o in obs {
         let im = &network.images[o.image];
         let Some(cam) = network.cameras.get(im.camera) else {
-            return Err(CheckPointError::UnknownCamera {
+            return Err(CalibError::CheckPointUnknownCamera {
                 image: im.name.clone(),
                 camera: im.camera,
             });
         };
         if !(o.sigma_mm.is_finite() && o.sigma_mm > 0.0) {
-            return Err(CheckPointError::InvalidSigma {
+            return Err(CalibError::InvalidCheckPointSigma {
                 id,
                 image: im.name.clone(),
                 sigma_mm: o.sigma_mm,
@@ -320,23 +268,25 @@ fn evaluate_one(
         let d_cam = Vector3::new(xy[0], xy[1], -cam.iop[io::C]);
         rays.push((im.centre_in_map, im.rot_cam_from_map.inverse() * d_cam));
     }
-    let geometric =
-        intersect(&rays).map_err(|source| CheckPointError::Intersection { id, source })?;
+    let geometric = intersect(&rays).map_err(|source| CalibError::CheckPointIntersection {
+        id,
+        source: Box::new(source),
+    })?;
     let behind_names = |idx: &[usize]| {
         idx.iter()
             .map(|&k| network.images[obs[k].image].name.clone())
             .collect()
     };
     if !geometric.behind.is_empty() {
-        return Err(CheckPointError::BehindCamera {
+        return Err(CalibError::CheckPointBehindCamera {
             id,
             images: behind_names(&geometric.behind),
         });
     }
-    let behind = |images| CheckPointError::BehindCamera { id, images };
-    let singular = || CheckPointError::Intersection {
+    let behind = |images| CalibError::CheckPointBehindCamera { id, images };
+    let singular = || CalibError::CheckPointIntersection {
         id,
-        source: InitError::ParallelRays,
+        source: Box::new(CalibError::ParallelRays),
     };
     let mut x = geometric.point_in_map;
     let mut iterations = 0;
@@ -357,7 +307,7 @@ fn evaluate_one(
             }
         }
         if !converged {
-            return Err(CheckPointError::NotConverged {
+            return Err(CalibError::CheckPointNotConverged {
                 id,
                 iterations,
                 step: last_step,
@@ -561,14 +511,14 @@ mod tests {
         let one = [observe(&net, 0, &truth, 0.003)];
         let options = CheckPointOptions::default();
         let err = evaluate_check_points(&net, &check, &one, &options).unwrap_err();
-        assert_eq!(err, CheckPointError::TooFewRays { id: 351, rays: 1 });
+        assert_eq!(err, CalibError::CheckPointTooFewRays { id: 351, rays: 1 });
         assert!(
             err.to_string()
                 .contains("check point 351 is seen by 1 image"),
             "{err}"
         );
         let err = evaluate_check_points(&net, &check, &[], &options).unwrap_err();
-        assert_eq!(err, CheckPointError::TooFewRays { id: 351, rays: 0 });
+        assert_eq!(err, CalibError::CheckPointTooFewRays { id: 351, rays: 0 });
         let mut bad = vec![
             observe(&net, 0, &truth, 0.003),
             observe(&net, 1, &truth, 0.003),
@@ -576,7 +526,7 @@ mod tests {
         bad[1].point = 3;
         assert!(matches!(
             evaluate_check_points(&net, &check, &bad, &options),
-            Err(CheckPointError::UnknownCheckPoint {
+            Err(CalibError::UnknownCheckPoint {
                 observation: 1,
                 point: 3,
                 count: 1
@@ -586,7 +536,7 @@ mod tests {
         bad[1].image = 9;
         assert!(matches!(
             evaluate_check_points(&net, &check, &bad, &options),
-            Err(CheckPointError::UnknownImage {
+            Err(CalibError::CheckPointUnknownImage {
                 id: 351,
                 image: 9,
                 ..
@@ -596,11 +546,11 @@ mod tests {
         bad[1].sigma_mm = 0.0;
         assert!(matches!(
             evaluate_check_points(&net, &check, &bad, &options),
-            Err(CheckPointError::InvalidSigma { id: 351, .. })
+            Err(CalibError::InvalidCheckPointSigma { id: 351, .. })
         ));
         assert_eq!(
             evaluate_check_points(&net, &[], &[], &options),
-            Err(CheckPointError::NoCheckPoints)
+            Err(CalibError::NoCheckPoints)
         );
         let nan = [CheckPoint {
             id: 7,
@@ -608,7 +558,7 @@ mod tests {
         }];
         assert_eq!(
             evaluate_check_points(&net, &nan, &[], &options),
-            Err(CheckPointError::InvalidReference { id: 7 })
+            Err(CalibError::InvalidCheckPointReference { id: 7 })
         );
     }
 }

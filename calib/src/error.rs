@@ -7,7 +7,7 @@ use thiserror::Error;
 /// Angles in the variants are in degrees (they are read by people); residuals of a resection
 /// are the tangent-plane angular residuals of [`crate::resect`], in radians.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum InitError {
+pub enum CalibError {
     #[error("{points} points but {directions} directions: one direction per point is needed")]
     LengthMismatch { points: usize, directions: usize },
     #[error("a resection needs at least {required} point correspondences, got {count}")]
@@ -64,12 +64,12 @@ pub enum InitError {
     #[error("image `{image}` could not be oriented: {reason}")]
     ImageNotOriented {
         image: String,
-        reason: Box<InitError>,
+        reason: Box<CalibError>,
     },
     #[error("point {point} could not be intersected: {reason}")]
     PointNotIntersected {
         point: String,
-        reason: Box<InitError>,
+        reason: Box<CalibError>,
     },
     #[error(
         "an observation of point index {point} refers to image index {image} that does not exist"
@@ -80,5 +80,52 @@ pub enum InitError {
         name: &'static str,
         value: f64,
         message: &'static str,
+    },
+    // Check points (evaluated after an adjustment).
+    #[error("no check points to evaluate")]
+    NoCheckPoints,
+    #[error("check point {id} has a non-finite reference coordinate")]
+    InvalidCheckPointReference { id: u64 },
+    #[error(
+        "check observation {observation} refers to check point index {point}, but there are {count} check points"
+    )]
+    UnknownCheckPoint {
+        observation: usize,
+        point: usize,
+        count: usize,
+    },
+    #[error(
+        "check observation {observation} (check point {id}) refers to image index {image} that does not exist"
+    )]
+    CheckPointUnknownImage {
+        observation: usize,
+        id: u64,
+        image: usize,
+    },
+    #[error("image `{image}` refers to camera {camera} that does not exist")]
+    CheckPointUnknownCamera { image: String, camera: usize },
+    #[error("check point {id}, image `{image}`: the observation has a σ ≤ 0 or not finite ({sigma_mm} mm)")]
+    InvalidCheckPointSigma {
+        id: u64,
+        image: String,
+        sigma_mm: f64,
+    },
+    #[error("check point {id} is seen by {rays} image(s): an intersection needs at least 2")]
+    CheckPointTooFewRays { id: u64, rays: usize },
+    #[error("check point {id} could not be intersected: {source}")]
+    CheckPointIntersection {
+        id: u64,
+        #[source]
+        source: Box<CalibError>,
+    },
+    #[error("check point {id} lies behind image(s) {images:?}")]
+    CheckPointBehindCamera { id: u64, images: Vec<String> },
+    #[error(
+        "check point {id}: the refinement did not converge in {iterations} iterations (last step {step:.3e} map units)"
+    )]
+    CheckPointNotConverged {
+        id: u64,
+        iterations: usize,
+        step: f64,
     },
 }

@@ -20,7 +20,7 @@ use std::fmt::Debug;
 use nalgebra::{Point3, Vector3};
 
 use crate::{
-    intersect, resect_with, CameraPose, InitError, ResectionOptions, MIN_INTERSECTION_ANGLE,
+    intersect, resect_with, CalibError, CameraPose, ResectionOptions, MIN_INTERSECTION_ANGLE,
     MIN_RESECTION_POINTS,
 };
 
@@ -98,11 +98,11 @@ pub struct InitialNetwork<I, P> {
     /// The oriented images.
     pub images: BTreeMap<I, OrientedImage<P>>,
     /// The images that could not be oriented, with the last reason.
-    pub failed_images: BTreeMap<I, InitError>,
+    pub failed_images: BTreeMap<I, CalibError>,
     /// Control points and intersected points.
     pub points: BTreeMap<P, NetworkPoint>,
     /// Observed points that could not be intersected, with the last reason.
-    pub failed_points: BTreeMap<P, InitError>,
+    pub failed_points: BTreeMap<P, CalibError>,
     /// Rounds run (the last one changed nothing, unless `max_rounds` stopped the loop).
     pub rounds: usize,
 }
@@ -116,7 +116,7 @@ pub fn initial_network<I, P>(
     images: &BTreeMap<I, Observations<P>>,
     control: &BTreeMap<P, Point3<f64>>,
     options: &NetworkOptions,
-) -> Result<InitialNetwork<I, P>, InitError>
+) -> Result<InitialNetwork<I, P>, CalibError>
 where
     I: Ord + Clone + Debug,
     P: Ord + Clone + Debug,
@@ -138,8 +138,8 @@ where
         .filter(|id| !control.contains_key(*id))
         .collect();
     let mut oriented: BTreeMap<I, OrientedImage<P>> = BTreeMap::new();
-    let mut failed_images: BTreeMap<I, InitError> = BTreeMap::new();
-    let mut failed_points: BTreeMap<P, InitError> = BTreeMap::new();
+    let mut failed_images: BTreeMap<I, CalibError> = BTreeMap::new();
+    let mut failed_points: BTreeMap<P, CalibError> = BTreeMap::new();
     let mut rounds = 0;
     while rounds < options.max_rounds {
         rounds += 1;
@@ -158,7 +158,7 @@ where
                 }
             }
             let outcome = if ids.len() < options.min_resection_points {
-                Err(InitError::TooFewKnownPoints {
+                Err(CalibError::TooFewKnownPoints {
                     known: ids.len(),
                     required: options.min_resection_points,
                 })
@@ -167,7 +167,7 @@ where
                     if r.rms <= options.max_resection_rms {
                         Ok(r)
                     } else {
-                        Err(InitError::ResectionRmsTooLarge {
+                        Err(CalibError::ResectionRmsTooLarge {
                             rms: r.rms,
                             limit: options.max_resection_rms,
                         })
@@ -208,12 +208,12 @@ where
                 .collect();
             let outcome = intersect(&rays).and_then(|x| {
                 if x.max_angle < options.min_intersection_angle {
-                    Err(InitError::WeakIntersection {
+                    Err(CalibError::WeakIntersection {
                         max_angle_deg: x.max_angle.to_degrees(),
                         min_angle_deg: options.min_intersection_angle.to_degrees(),
                     })
                 } else if !x.behind.is_empty() {
-                    Err(InitError::BehindRays {
+                    Err(CalibError::BehindRays {
                         count: x.behind.len(),
                         total: rays.len(),
                     })
@@ -264,9 +264,9 @@ fn validate<I: Debug, P: Debug>(
     images: &BTreeMap<I, Observations<P>>,
     control: &BTreeMap<P, Point3<f64>>,
     options: &NetworkOptions,
-) -> Result<(), InitError> {
+) -> Result<(), CalibError> {
     if options.min_resection_points < MIN_RESECTION_POINTS {
-        return Err(InitError::InvalidOption {
+        return Err(CalibError::InvalidOption {
             name: "min_resection_points",
             value: options.min_resection_points as f64,
             message: "a resection needs at least 4 points",
@@ -274,7 +274,7 @@ fn validate<I: Debug, P: Debug>(
     }
     let positive = options.max_resection_rms > 0.0;
     if !positive {
-        return Err(InitError::InvalidOption {
+        return Err(CalibError::InvalidOption {
             name: "max_resection_rms",
             value: options.max_resection_rms,
             message: "must be positive",
@@ -282,7 +282,7 @@ fn validate<I: Debug, P: Debug>(
     }
     let angle = options.min_intersection_angle;
     if !(0.0..=std::f64::consts::FRAC_PI_2).contains(&angle) {
-        return Err(InitError::InvalidOption {
+        return Err(CalibError::InvalidOption {
             name: "min_intersection_angle",
             value: angle,
             message: "must lie in [0, π/2] rad",
@@ -293,7 +293,7 @@ fn validate<I: Debug, P: Debug>(
         .find(|(_, x)| !x.coords.iter().all(|c| c.is_finite()))
         .map(|(id, _)| id)
     {
-        return Err(InitError::InvalidControlPoint {
+        return Err(CalibError::InvalidControlPoint {
             id: format!("{id:?}"),
         });
     }
@@ -301,7 +301,7 @@ fn validate<I: Debug, P: Debug>(
         for (point, d) in obs {
             let norm = d.norm();
             if !(norm.is_finite() && norm > 0.0) {
-                return Err(InitError::InvalidObservation {
+                return Err(CalibError::InvalidObservation {
                     image: format!("{image:?}"),
                     point: format!("{point:?}"),
                 });
@@ -477,7 +477,7 @@ mod tests {
         assert_eq!(net.images.len(), 20, "{:?}", net.failed_images);
         assert_eq!(
             net.failed_images.get(&999),
-            Some(&InitError::TooFewKnownPoints {
+            Some(&CalibError::TooFewKnownPoints {
                 known: 3,
                 required: 4
             })
@@ -485,7 +485,7 @@ mod tests {
         assert_eq!(net.points.len(), 104, "{:?}", net.failed_points);
         assert_eq!(
             net.failed_points.get(&5000),
-            Some(&InitError::TooFewRays { count: 1 })
+            Some(&CalibError::TooFewRays { count: 1 })
         );
         let last_image_round = net.images.values().map(|o| o.round).max().unwrap();
         assert!(last_image_round >= 4, "round {last_image_round}");
@@ -513,7 +513,7 @@ mod tests {
         };
         assert!(matches!(
             initial_network(&images, &control, &bad),
-            Err(InitError::InvalidOption {
+            Err(CalibError::InvalidOption {
                 name: "min_resection_points",
                 ..
             })
@@ -524,7 +524,7 @@ mod tests {
         };
         assert!(matches!(
             initial_network(&images, &control, &bad),
-            Err(InitError::InvalidOption {
+            Err(CalibError::InvalidOption {
                 name: "max_resection_rms",
                 ..
             })
@@ -533,13 +533,13 @@ mod tests {
         bad_control.insert(7, Point3::new(0.0, f64::NAN, 0.0));
         assert_eq!(
             initial_network(&images, &bad_control, &NetworkOptions::default()),
-            Err(InitError::InvalidControlPoint { id: "7".into() })
+            Err(CalibError::InvalidControlPoint { id: "7".into() })
         );
         images.get_mut(&3).unwrap().insert(42, Vector3::zeros());
         let e = initial_network(&images, &control, &NetworkOptions::default()).unwrap_err();
         assert_eq!(
             e,
-            InitError::InvalidObservation {
+            CalibError::InvalidObservation {
                 image: "3".into(),
                 point: "42".into()
             }

@@ -7,7 +7,7 @@
 
 use nalgebra::{Matrix3, Point3, SymmetricEigen, Vector3};
 
-use crate::InitError;
+use crate::CalibError;
 
 /// The default smallest acceptable intersection angle: 1° (in radians).
 pub const MIN_INTERSECTION_ANGLE: f64 = 1.0 * std::f64::consts::PI / 180.0;
@@ -35,16 +35,16 @@ pub struct Intersection {
 /// Errors: fewer than 2 rays, a non-finite origin or a zero / non-finite direction, or rays
 /// so close to parallel (angle below ~2e-6 rad) that the normal matrix is singular. Weak
 /// geometry and points behind a ray are reported in the result, not as errors.
-pub fn intersect(rays: &[(Point3<f64>, Vector3<f64>)]) -> Result<Intersection, InitError> {
+pub fn intersect(rays: &[(Point3<f64>, Vector3<f64>)]) -> Result<Intersection, CalibError> {
     let n = rays.len();
     if n < 2 {
-        return Err(InitError::TooFewRays { count: n });
+        return Err(CalibError::TooFewRays { count: n });
     }
     let mut units = Vec::with_capacity(n);
     for (index, (origin, direction)) in rays.iter().enumerate() {
         let norm = direction.norm();
         if !(norm.is_finite() && norm > 0.0 && origin.coords.iter().all(|c| c.is_finite())) {
-            return Err(InitError::InvalidRay { index });
+            return Err(CalibError::InvalidRay { index });
         }
         units.push(direction / norm);
     }
@@ -58,10 +58,10 @@ pub fn intersect(rays: &[(Point3<f64>, Vector3<f64>)]) -> Result<Intersection, I
         rhs += projector * (origin.coords - mean);
     }
     let eigen =
-        SymmetricEigen::try_new(normal, f64::EPSILON, 1000).ok_or(InitError::ParallelRays)?;
+        SymmetricEigen::try_new(normal, f64::EPSILON, 1000).ok_or(CalibError::ParallelRays)?;
     let largest = eigen.eigenvalues.max();
     if eigen.eigenvalues.min() <= 1e-12 * largest {
-        return Err(InitError::ParallelRays);
+        return Err(CalibError::ParallelRays);
     }
     let v = &eigen.eigenvectors;
     let inverse_eigen = eigen.eigenvalues.map(|l| 1.0 / l);
@@ -183,20 +183,20 @@ mod tests {
     fn degenerate_input_is_an_error() {
         let x = Point3::new(0.0, 0.0, 0.0);
         let one = rays_to(&x, &[Point3::new(1.0, 0.0, 1.0)]);
-        assert_eq!(intersect(&one), Err(InitError::TooFewRays { count: 1 }));
-        assert_eq!(intersect(&[]), Err(InitError::TooFewRays { count: 0 }));
+        assert_eq!(intersect(&one), Err(CalibError::TooFewRays { count: 1 }));
+        assert_eq!(intersect(&[]), Err(CalibError::TooFewRays { count: 0 }));
         let parallel = vec![
             (Point3::new(0.0, 0.0, 1.0), Vector3::new(0.0, 0.0, -1.0)),
             (Point3::new(1.0, 0.0, 1.0), Vector3::new(0.0, 0.0, -2.0)),
         ];
-        assert_eq!(intersect(&parallel), Err(InitError::ParallelRays));
+        assert_eq!(intersect(&parallel), Err(CalibError::ParallelRays));
         let mut zero = rays_to(
             &x,
             &[Point3::new(1.0, 0.0, 1.0), Point3::new(0.0, 1.0, 1.0)],
         );
         zero[1].1 = Vector3::zeros();
-        assert_eq!(intersect(&zero), Err(InitError::InvalidRay { index: 1 }));
+        assert_eq!(intersect(&zero), Err(CalibError::InvalidRay { index: 1 }));
         zero[1] = (Point3::new(f64::NAN, 0.0, 0.0), Vector3::x());
-        assert_eq!(intersect(&zero), Err(InitError::InvalidRay { index: 1 }));
+        assert_eq!(intersect(&zero), Err(CalibError::InvalidRay { index: 1 }));
     }
 }

@@ -24,7 +24,7 @@
 //! Poses are `rot_cam_from_map` with the projection centre `X0` in map:
 //! `p_in_cam = rot_cam_from_map · (point_in_map − X0)`.
 //!
-//! Errors are [`InitError`]; nothing here panics on user data.
+//! Errors are [`CalibError`]; nothing here panics on user data.
 
 pub mod check_points;
 pub mod error;
@@ -35,10 +35,9 @@ pub mod report;
 pub mod resection;
 
 pub use check_points::{
-    evaluate_check_points, CheckPoint, CheckPointError, CheckPointOptions, CheckPointResult,
-    CheckPointSummary,
+    evaluate_check_points, CheckPoint, CheckPointOptions, CheckPointResult, CheckPointSummary,
 };
-pub use error::InitError;
+pub use error::CalibError;
 pub use init::{
     initial_network, InitialNetwork, NetworkOptions, NetworkPoint, Observations, OrientedImage,
     PointSource,

@@ -13,7 +13,7 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use orient_ba::models::camera::{corrected_image_point, io};
 use orient_ba::models::network::{Network, PointKind};
 
-use crate::error::InitError;
+use crate::error::CalibError;
 use crate::init::{initial_network, InitialNetwork, NetworkOptions, Observations};
 
 /// What [`bootstrap`] did.
@@ -30,11 +30,11 @@ pub struct Bootstrap {
 /// Sets every image's orientation and every tie point's position by resection and
 /// intersection from the control points (fixed or weighted). Fails naming the first image or
 /// point that could not be initialised.
-pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Bootstrap, InitError> {
+pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Bootstrap, CalibError> {
     let mut rays: BTreeMap<usize, Observations<usize>> = BTreeMap::new();
     for o in &network.observations {
         let Some(image) = network.images.get(o.image) else {
-            return Err(InitError::UnknownImage {
+            return Err(CalibError::UnknownImage {
                 image: o.image,
                 point: o.point,
             });
@@ -58,13 +58,13 @@ pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Boot
         .collect();
     let init: InitialNetwork<usize, usize> = initial_network(&rays, &control, options)?;
     if let Some((&k, why)) = init.failed_images.iter().next() {
-        return Err(InitError::ImageNotOriented {
+        return Err(CalibError::ImageNotOriented {
             image: network.images[k].name.clone(),
             reason: Box::new(why.clone()),
         });
     }
     if let Some((&k, why)) = init.failed_points.iter().next() {
-        return Err(InitError::PointNotIntersected {
+        return Err(CalibError::PointNotIntersected {
             point: network.points[k].id.to_string(),
             reason: Box::new(why.clone()),
         });

@@ -40,7 +40,7 @@
 use nalgebra::{DMatrix, Matrix2x3, Matrix3, Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 use orient_ins::{exp_so3, log_so3, skew};
 
-use crate::InitError;
+use crate::CalibError;
 
 /// The minimum number of point correspondences of a resection.
 pub const MIN_RESECTION_POINTS: usize = 4;
@@ -90,7 +90,7 @@ impl CameraPose {
 /// Options of [`resect_with`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResectionOptions {
-    /// Levenberg–Marquardt iterations per candidate before [`InitError::NotConverged`].
+    /// Levenberg–Marquardt iterations per candidate before [`CalibError::NotConverged`].
     pub max_iterations: usize,
 }
 
@@ -116,7 +116,7 @@ pub struct Resection {
 pub fn resect(
     points_in_map: &[Point3<f64>],
     directions_in_cam: &[Vector3<f64>],
-) -> Result<Resection, InitError> {
+) -> Result<Resection, CalibError> {
     resect_with(
         points_in_map,
         directions_in_cam,
@@ -154,16 +154,16 @@ pub fn resect_with(
     points_in_map: &[Point3<f64>],
     directions_in_cam: &[Vector3<f64>],
     options: &ResectionOptions,
-) -> Result<Resection, InitError> {
+) -> Result<Resection, CalibError> {
     let n = points_in_map.len();
     if directions_in_cam.len() != n {
-        return Err(InitError::LengthMismatch {
+        return Err(CalibError::LengthMismatch {
             points: n,
             directions: directions_in_cam.len(),
         });
     }
     if n < MIN_RESECTION_POINTS {
-        return Err(InitError::TooFewPoints {
+        return Err(CalibError::TooFewPoints {
             count: n,
             required: MIN_RESECTION_POINTS,
         });
@@ -172,13 +172,13 @@ pub fn resect_with(
         .iter()
         .position(|x| !x.coords.iter().all(|c| c.is_finite()))
     {
-        return Err(InitError::NonFinitePoint { index });
+        return Err(CalibError::NonFinitePoint { index });
     }
     let mut rays = Vec::with_capacity(n);
     for (index, d) in directions_in_cam.iter().enumerate() {
         let norm = d.norm();
         if !(norm.is_finite() && norm > 0.0) {
-            return Err(InitError::InvalidDirection { index });
+            return Err(CalibError::InvalidDirection { index });
         }
         rays.push(d / norm);
     }
@@ -202,11 +202,11 @@ pub fn resect_with(
         }
     }
     if candidates.is_empty() {
-        return Err(InitError::NoClosedFormSolution);
+        return Err(CalibError::NoClosedFormSolution);
     }
     let min_behind = candidates.iter().map(|c| c.1).min().unwrap_or(n);
     if min_behind > 0 {
-        return Err(InitError::BehindCamera {
+        return Err(CalibError::BehindCamera {
             count: min_behind,
             total: n,
         });
@@ -245,7 +245,7 @@ pub fn resect_with(
         }
     }
     let Some((cost, pose, iterations)) = best else {
-        return Err(failure.unwrap_or(InitError::NoClosedFormSolution));
+        return Err(failure.unwrap_or(CalibError::NoClosedFormSolution));
     };
     let residuals = (0..n)
         .map(|i| {
@@ -263,7 +263,7 @@ pub fn resect_with(
 }
 
 /// The RMS distance of the points from their centroid; an error when they are collinear.
-fn point_spread(points: &[Point3<f64>]) -> Result<f64, InitError> {
+fn point_spread(points: &[Point3<f64>]) -> Result<f64, CalibError> {
     let n = points.len() as f64;
     let centroid = points.iter().fold(Vector3::zeros(), |s, x| s + x.coords) / n;
     let mut centred = DMatrix::zeros(points.len(), 3);
@@ -275,25 +275,25 @@ fn point_spread(points: &[Point3<f64>]) -> Result<f64, InitError> {
     let singular = centred
         .try_svd(false, false, f64::EPSILON, 1000)
         .map(|svd| svd.singular_values)
-        .ok_or(InitError::CollinearPoints)?;
+        .ok_or(CalibError::CollinearPoints)?;
     let mut s: Vec<f64> = singular.iter().copied().collect();
     s.sort_by(|a, b| b.total_cmp(a));
     if s[0] <= 0.0 || s[1] <= 1e-9 * s[0] {
-        return Err(InitError::CollinearPoints);
+        return Err(CalibError::CollinearPoints);
     }
     Ok(s[0].hypot(s[1]).hypot(s[2]) / n.sqrt())
 }
 
 /// An error when the unit rays are parallel or lie in one plane through the camera.
-fn check_ray_spread(rays: &[Vector3<f64>]) -> Result<(), InitError> {
+fn check_ray_spread(rays: &[Vector3<f64>]) -> Result<(), CalibError> {
     let scatter = rays
         .iter()
         .fold(Matrix3::zeros(), |s, u| s + u * u.transpose());
     let eigen = nalgebra::SymmetricEigen::try_new(scatter, f64::EPSILON, 1000)
-        .ok_or(InitError::DegenerateRays)?;
+        .ok_or(CalibError::DegenerateRays)?;
     // Eigenvalues of Σuuᵀ are the squared singular values of the ray matrix.
     if eigen.eigenvalues.min() <= 1e-18 * eigen.eigenvalues.max() {
-        return Err(InitError::DegenerateRays);
+        return Err(CalibError::DegenerateRays);
     }
     Ok(())
 }
@@ -633,12 +633,12 @@ impl Problem<'_> {
         &self,
         start: CameraPose,
         max_iterations: usize,
-    ) -> Result<(f64, CameraPose, usize), InitError> {
+    ) -> Result<(f64, CameraPose, usize), CalibError> {
         let n = self.points.len();
         let rms = |cost: f64| (cost / n as f64).sqrt();
         let mut pose = start;
         let Some(mut cost) = self.cost(&pose) else {
-            return Err(InitError::BehindCamera { count: 1, total: n });
+            return Err(CalibError::BehindCamera { count: 1, total: n });
         };
         let mut lambda = 1e-4;
         for iteration in 0..max_iterations {
@@ -680,7 +680,7 @@ impl Problem<'_> {
                 return Ok((cost, pose, iteration + 1));
             }
         }
-        Err(InitError::NotConverged {
+        Err(CalibError::NotConverged {
             iterations: max_iterations,
             rms: rms(cost),
         })
@@ -912,14 +912,14 @@ mod tests {
         let d = directions(&truth, &points);
         assert_eq!(
             resect(&points[..3], &d[..3]),
-            Err(InitError::TooFewPoints {
+            Err(CalibError::TooFewPoints {
                 count: 3,
                 required: 4
             })
         );
         assert_eq!(
             resect(&points, &d[..3]),
-            Err(InitError::LengthMismatch {
+            Err(CalibError::LengthMismatch {
                 points: 4,
                 directions: 3
             })
@@ -928,32 +928,32 @@ mod tests {
             .map(|k| Point3::new(k as f64, 0.5 * k as f64, 0.0))
             .collect();
         let dl = directions(&truth, &line);
-        assert_eq!(resect(&line, &dl), Err(InitError::CollinearPoints));
+        assert_eq!(resect(&line, &dl), Err(CalibError::CollinearPoints));
         let same = vec![Point3::new(1.0, 2.0, 3.0); 4];
-        assert_eq!(resect(&same, &d), Err(InitError::CollinearPoints));
+        assert_eq!(resect(&same, &d), Err(CalibError::CollinearPoints));
         let mut zero = d.clone();
         zero[2] = Vector3::zeros();
         assert_eq!(
             resect(&points, &zero),
-            Err(InitError::InvalidDirection { index: 2 })
+            Err(CalibError::InvalidDirection { index: 2 })
         );
         let mut nan = d.clone();
         nan[1].x = f64::NAN;
         assert_eq!(
             resect(&points, &nan),
-            Err(InitError::InvalidDirection { index: 1 })
+            Err(CalibError::InvalidDirection { index: 1 })
         );
         let mut inf = points.clone();
         inf[3].z = f64::INFINITY;
         assert_eq!(
             resect(&inf, &d),
-            Err(InitError::NonFinitePoint { index: 3 })
+            Err(CalibError::NonFinitePoint { index: 3 })
         );
         // All rays identical, or in one plane (image points on a line).
         let parallel = vec![Vector3::new(0.0, 0.0, -1.0); 4];
-        assert_eq!(resect(&points, &parallel), Err(InitError::DegenerateRays));
+        assert_eq!(resect(&points, &parallel), Err(CalibError::DegenerateRays));
         let fan: Vec<_> = (0..4).map(|k| Vector3::new(k as f64, 0.0, -7.5)).collect();
-        assert_eq!(resect(&points, &fan), Err(InitError::DegenerateRays));
+        assert_eq!(resect(&points, &fan), Err(CalibError::DegenerateRays));
     }
 
     #[test]
@@ -964,7 +964,7 @@ mod tests {
         let mut d = directions(&truth, &points);
         d[0] = -d[0];
         match resect(&points, &d) {
-            Err(InitError::BehindCamera { count, total: 8 }) => assert!(count >= 1),
+            Err(CalibError::BehindCamera { count, total: 8 }) => assert!(count >= 1),
             other => panic!("expected BehindCamera, got {other:?}"),
         }
     }
@@ -980,10 +980,10 @@ mod tests {
             .collect();
         let options = ResectionOptions { max_iterations: 0 };
         match resect_with(&points, &d, &options) {
-            Err(InitError::NotConverged { iterations: 0, rms }) => assert!(rms > 0.0),
+            Err(CalibError::NotConverged { iterations: 0, rms }) => assert!(rms > 0.0),
             other => panic!("expected NotConverged, got {other:?}"),
         }
-        let message = InitError::NotConverged {
+        let message = CalibError::NotConverged {
             iterations: 50,
             rms: 1e-3,
         }
