@@ -17,6 +17,7 @@
 
 pub mod euler;
 pub mod geodesy;
+pub mod mechanization;
 pub mod rotation;
 pub mod tmerc;
 
@@ -27,6 +28,7 @@ pub use euler::{
 pub use geodesy::{
     rot_ecef_from_enu, rot_ecef_from_ned, rot_ned_from_enu, Ellipsoid, Geodetic, LocalFrame,
 };
+pub use mechanization::{mechanize, ImuIncrement, NavState};
 pub use rotation::{
     exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, quaternion_rotate,
     quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3, skew,

@@ -1,0 +1,197 @@
+//! Strapdown mechanization on IMU increments in the local-level NED frame (the KF-GINS
+//! algorithm: Niu, Shin et al.), one pure function per step.
+//!
+//! Inputs are the increments of one IMU interval `[t_{k−1}, t_k]`: `Δθ` (rad) and `Δv` (m/s)
+//! in the body frame (x forward, y right, z down). Any rate, uneven intervals allowed (each step
+//! uses its own `dt`). Two-sample coning and sculling corrections use the previous interval.
+//!
+//! ```text
+//! velocity:  Δv_f^b = Δv + ½ Δθ×Δv + (Δθ₋×Δv + Δv₋×Δθ)/12             (rotation + sculling)
+//!            Δv_f^n = (I − ½[ζ×]) C_b^n(t_{k−1}) Δv_f^b,  ζ = (ω_ie^n + ω_en^n) dt
+//!            Δv_g^n = (g^n − (2ω_ie^n + ω_en^n) × v^n) dt
+//! position:  φ += v_N / (M + h) dt,  λ += v_E / ((N + h) cos φ) dt,  h −= v_D dt  (mid-point v)
+//! attitude:  C_b^n(t_k) = Exp(−ζ) C_b^n(t_{k−1}) Exp(Δθ + Δθ₋×Δθ/12)        (coning)
+//! ```
+//!
+//! Earth-dependent terms are evaluated at the interval's mid-point (position and velocity
+//! extrapolated by half a step), which makes the scheme second-order accurate.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::geodesy::{Ellipsoid, Geodetic};
+
+/// One IMU interval: its end time (s), length (s), and the increments in the body frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuIncrement {
+    pub time: f64,
+    pub dt: f64,
+    /// `Δθ` (rad).
+    pub dtheta: Vector3<f64>,
+    /// `Δv` (m/s).
+    pub dvel: Vector3<f64>,
+}
+
+impl ImuIncrement {
+    /// A zero increment (the "previous interval" of the first step).
+    pub fn zero(time: f64) -> Self {
+        Self {
+            time,
+            dt: 0.0,
+            dtheta: Vector3::zeros(),
+            dvel: Vector3::zeros(),
+        }
+    }
+}
+
+/// The navigation state: position, NED velocity, attitude `C_b^n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavState {
+    pub time: f64,
+    pub position: Geodetic,
+    pub vel_in_ned: Vector3<f64>,
+    pub rot_nav_from_body: UnitQuaternion<f64>,
+}
+
+/// Earth rate, transport rate and gravity (NED) at a position and velocity.
+fn earth_terms(
+    ellipsoid: &Ellipsoid,
+    pos: &Geodetic,
+    vel: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let wie = ellipsoid.earth_rate_in_ned(pos.lat);
+    let wen = ellipsoid.transport_rate_in_ned(pos.lat, pos.height, vel);
+    let g = Vector3::new(0.0, 0.0, ellipsoid.normal_gravity(pos.lat, pos.height));
+    (wie, wen, g)
+}
+
+/// The position after moving with NED velocity `vel` for `dt` from `pos` (rectangular rule).
+fn advance(ellipsoid: &Ellipsoid, pos: &Geodetic, vel: &Vector3<f64>, dt: f64) -> Geodetic {
+    let rm = ellipsoid.meridian_radius(pos.lat) + pos.height;
+    let rn = ellipsoid.prime_vertical_radius(pos.lat) + pos.height;
+    Geodetic {
+        lat: pos.lat + vel.x / rm * dt,
+        lon: pos.lon + vel.y / (rn * pos.lat.cos()) * dt,
+        height: pos.height - vel.z * dt,
+    }
+}
+
+/// The specific-force velocity increment in NED (before gravity and Coriolis).
+fn specific_force_increment(
+    state: &NavState,
+    prev: &ImuIncrement,
+    cur: &ImuIncrement,
+    zeta: &Vector3<f64>,
+) -> Vector3<f64> {
+    let dvfb = cur.dvel
+        + 0.5 * cur.dtheta.cross(&cur.dvel)
+        + (prev.dtheta.cross(&cur.dvel) + prev.dvel.cross(&cur.dtheta)) / 12.0;
+    let cbn = state.rot_nav_from_body * dvfb;
+    cbn - 0.5 * zeta.cross(&cbn)
+}
+
+/// One mechanization step over `cur` (the previous interval `prev` gives the coning and
+/// sculling terms). Returns the state at `cur.time`.
+pub fn mechanize(
+    ellipsoid: &Ellipsoid,
+    state: &NavState,
+    prev: &ImuIncrement,
+    cur: &ImuIncrement,
+) -> NavState {
+    let dt = cur.dt;
+    // Mid-interval extrapolation with the Earth terms at the start.
+    let (wie, wen, g) = earth_terms(ellipsoid, &state.position, &state.vel_in_ned);
+    let dvfn = specific_force_increment(state, prev, cur, &((wie + wen) * dt));
+    let dvgn = (g - (2.0 * wie + wen).cross(&state.vel_in_ned)) * dt;
+    let vel_mid = state.vel_in_ned + 0.5 * (dvfn + dvgn);
+    let pos_mid = advance(ellipsoid, &state.position, &vel_mid, 0.5 * dt);
+
+    // Velocity with the mid-interval Earth terms.
+    let (wie, wen, g) = earth_terms(ellipsoid, &pos_mid, &vel_mid);
+    let zeta = (wie + wen) * dt;
+    let dvfn = specific_force_increment(state, prev, cur, &zeta);
+    let dvgn = (g - (2.0 * wie + wen).cross(&vel_mid)) * dt;
+    let vel = state.vel_in_ned + dvfn + dvgn;
+
+    // Position with the mid-point velocity, Earth radii at the mid-point.
+    let vel_avg = 0.5 * (state.vel_in_ned + vel);
+    let half = advance(ellipsoid, &state.position, &vel_avg, 0.5 * dt);
+    let rm = ellipsoid.meridian_radius(half.lat) + half.height;
+    let rn = ellipsoid.prime_vertical_radius(half.lat) + half.height;
+    let position = Geodetic {
+        lat: state.position.lat + vel_avg.x / rm * dt,
+        lon: state.position.lon + vel_avg.y / (rn * half.lat.cos()) * dt,
+        height: state.position.height - vel_avg.z * dt,
+    };
+
+    // Attitude: body rotation with coning, navigation-frame rotation at the mid-point.
+    let (wie, wen, _) = earth_terms(ellipsoid, &half, &vel_avg);
+    let rot_bb = cur.dtheta + prev.dtheta.cross(&cur.dtheta) / 12.0;
+    let q_bb = UnitQuaternion::from_scaled_axis(rot_bb);
+    let q_nn = UnitQuaternion::from_scaled_axis(-(wie + wen) * dt);
+    let mut rot = q_nn * state.rot_nav_from_body * q_bb;
+    rot.renormalize();
+
+    NavState {
+        time: cur.time,
+        position,
+        vel_in_ned: vel,
+        rot_nav_from_body: rot,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::euler::rot_nav_from_body_from_roll_pitch_heading;
+    use nalgebra::Rotation3;
+
+    /// A stationary IMU with exact increments stays put for an hour at 200 Hz.
+    #[test]
+    fn stationary_for_an_hour() {
+        let e = Ellipsoid::WGS84;
+        let pos = Geodetic::from_degrees(30.5, 114.3, 25.0);
+        let cbn = Rotation3::from_matrix_unchecked(rot_nav_from_body_from_roll_pitch_heading(
+            0.01, -0.02, 1.2,
+        ));
+        let q = UnitQuaternion::from_rotation_matrix(&cbn);
+        let dt = 1.0 / 200.0;
+        // ω_ib^b = C_n^b ω_ie^n; f^b = −C_n^b g^n (exact for a body at rest).
+        let wie = e.earth_rate_in_ned(pos.lat);
+        let g = Vector3::new(0.0, 0.0, e.normal_gravity(pos.lat, pos.height));
+        let inc = |t: f64| ImuIncrement {
+            time: t,
+            dt,
+            dtheta: q.inverse() * wie * dt,
+            dvel: -(q.inverse() * g) * dt,
+        };
+        let mut state = NavState {
+            time: 0.0,
+            position: pos,
+            vel_in_ned: Vector3::zeros(),
+            rot_nav_from_body: q,
+        };
+        let mut prev = inc(0.0);
+        for k in 1..=720_000 {
+            let cur = inc(k as f64 * dt);
+            state = mechanize(&e, &state, &prev, &cur);
+            prev = cur;
+        }
+        let dn = (state.position.lat - pos.lat) * e.meridian_radius(pos.lat);
+        let de = (state.position.lon - pos.lon) * e.prime_vertical_radius(pos.lat) * pos.lat.cos();
+        let dh = state.position.height - pos.height;
+        let drift = (dn * dn + de * de + dh * dh).sqrt();
+        let att = (state.rot_nav_from_body.inverse() * q).angle();
+        println!(
+            "1 h stationary: drift {drift:.3e} m, velocity {:.3e} m/s, attitude {att:.3e} rad",
+            state.vel_in_ned.norm()
+        );
+        assert!(drift < 1e-3, "position drift {drift} m");
+        assert!(
+            state.vel_in_ned.norm() < 1e-5,
+            "velocity {}",
+            state.vel_in_ned
+        );
+        let att = (state.rot_nav_from_body.inverse() * q).angle();
+        assert!(att < 1e-9, "attitude drift {att} rad");
+    }
+}
