@@ -20,6 +20,7 @@ pub mod geodesy;
 pub mod mechanization;
 pub mod rotation;
 pub mod tmerc;
+pub mod trajectory;
 
 pub use euler::{
     omega_phi_kappa_from_rot, roll_pitch_heading_from_rot_nav_from_body, rot_from_omega_phi_kappa,
