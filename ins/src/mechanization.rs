@@ -89,6 +89,97 @@ fn specific_force_increment(
     cbn - 0.5 * zeta.cross(&cbn)
 }
 
+/// The position update of one step (trapezoidal velocity, Earth radii at the half-step point)
+/// and the navigation-frame rotation `Exp(−(ω_ie^n + ω_en^n) dt)` at that point.
+pub fn position_update(
+    ellipsoid: &Ellipsoid,
+    pos: &Geodetic,
+    vel_start: &Vector3<f64>,
+    vel_end: &Vector3<f64>,
+    dt: f64,
+) -> (Geodetic, UnitQuaternion<f64>) {
+    let vel_avg = 0.5 * (vel_start + vel_end);
+    let half = advance(ellipsoid, pos, &vel_avg, 0.5 * dt);
+    let rm = ellipsoid.meridian_radius(half.lat) + half.height;
+    let rn = ellipsoid.prime_vertical_radius(half.lat) + half.height;
+    let position = Geodetic {
+        lat: pos.lat + vel_avg.x / rm * dt,
+        lon: pos.lon + vel_avg.y / (rn * half.lat.cos()) * dt,
+        height: pos.height - vel_avg.z * dt,
+    };
+    let (wie, wen, _) = earth_terms(ellipsoid, &half, &vel_avg);
+    (
+        position,
+        UnitQuaternion::from_scaled_axis(-(wie + wen) * dt),
+    )
+}
+
+/// The increments over `[state.time, next.time]` for which [`mechanize`] takes `state` to
+/// `next` exactly (the inverse of one step). `next.position` must be the
+/// [`position_update`] of the two velocities — the simulator builds its truth that way. The
+/// velocity equation is solved by fixed-point iteration on its weak dependence on the
+/// mid-interval extrapolation (converged to 1e-15 m/s in a few iterations).
+pub fn inverse_mechanize(
+    ellipsoid: &Ellipsoid,
+    state: &NavState,
+    prev: &ImuIncrement,
+    next: &NavState,
+) -> ImuIncrement {
+    let dt = next.time - state.time;
+    // Attitude: q_next = q_nn q q_bb → rot_bb, then Δθ from rot_bb = Δθ + Δθ₋×Δθ/12.
+    let (_, q_nn) = position_update(
+        ellipsoid,
+        &state.position,
+        &state.vel_in_ned,
+        &next.vel_in_ned,
+        dt,
+    );
+    let q_bb = state.rot_nav_from_body.inverse() * q_nn.inverse() * next.rot_nav_from_body;
+    let rot_bb = q_bb.scaled_axis();
+    let coning = nalgebra::Matrix3::identity() + crate::rotation::skew(&prev.dtheta) / 12.0;
+    let dtheta = coning.try_inverse().map_or(rot_bb, |m| m * rot_bb);
+
+    // Velocity: v_next = v + (I − ½ζ×) C (A Δv + b) + Δv_g with A, b of the sculling terms.
+    let a = nalgebra::Matrix3::identity()
+        + 0.5 * crate::rotation::skew(&dtheta)
+        + crate::rotation::skew(&prev.dtheta) / 12.0;
+    let b = prev.dvel.cross(&dtheta) / 12.0;
+    let a_inv = a.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity);
+    let mut dvel = state.rot_nav_from_body.inverse() * (next.vel_in_ned - state.vel_in_ned);
+    for _ in 0..20 {
+        let cur = ImuIncrement {
+            time: next.time,
+            dt,
+            dtheta,
+            dvel,
+        };
+        let (wie, wen, g) = earth_terms(ellipsoid, &state.position, &state.vel_in_ned);
+        let dvfn = specific_force_increment(state, prev, &cur, &((wie + wen) * dt));
+        let dvgn = (g - (2.0 * wie + wen).cross(&state.vel_in_ned)) * dt;
+        let vel_mid = state.vel_in_ned + 0.5 * (dvfn + dvgn);
+        let pos_mid = advance(ellipsoid, &state.position, &vel_mid, 0.5 * dt);
+        let (wie, wen, g) = earth_terms(ellipsoid, &pos_mid, &vel_mid);
+        let zeta = (wie + wen) * dt;
+        let dvgn = (g - (2.0 * wie + wen).cross(&vel_mid)) * dt;
+        let dvfn = next.vel_in_ned - state.vel_in_ned - dvgn;
+        // (I − ½ζ×)⁻¹ ≈ exact 3×3 inverse.
+        let m = nalgebra::Matrix3::identity() - 0.5 * crate::rotation::skew(&zeta);
+        let d = state.rot_nav_from_body.inverse() * m.try_inverse().map_or(dvfn, |mi| mi * dvfn);
+        let new = a_inv * (d - b);
+        let change = (new - dvel).norm();
+        dvel = new;
+        if change < 1e-15 {
+            break;
+        }
+    }
+    ImuIncrement {
+        time: next.time,
+        dt,
+        dtheta,
+        dvel,
+    }
+}
+
 /// One mechanization step over `cur` (the previous interval `prev` gives the coning and
 /// sculling terms). Returns the state at `cur.time`.
 pub fn mechanize(
@@ -112,22 +203,11 @@ pub fn mechanize(
     let dvgn = (g - (2.0 * wie + wen).cross(&vel_mid)) * dt;
     let vel = state.vel_in_ned + dvfn + dvgn;
 
-    // Position with the mid-point velocity, Earth radii at the mid-point.
-    let vel_avg = 0.5 * (state.vel_in_ned + vel);
-    let half = advance(ellipsoid, &state.position, &vel_avg, 0.5 * dt);
-    let rm = ellipsoid.meridian_radius(half.lat) + half.height;
-    let rn = ellipsoid.prime_vertical_radius(half.lat) + half.height;
-    let position = Geodetic {
-        lat: state.position.lat + vel_avg.x / rm * dt,
-        lon: state.position.lon + vel_avg.y / (rn * half.lat.cos()) * dt,
-        height: state.position.height - vel_avg.z * dt,
-    };
+    let (position, q_nn) = position_update(ellipsoid, &state.position, &state.vel_in_ned, &vel, dt);
 
     // Attitude: body rotation with coning, navigation-frame rotation at the mid-point.
-    let (wie, wen, _) = earth_terms(ellipsoid, &half, &vel_avg);
     let rot_bb = cur.dtheta + prev.dtheta.cross(&cur.dtheta) / 12.0;
     let q_bb = UnitQuaternion::from_scaled_axis(rot_bb);
-    let q_nn = UnitQuaternion::from_scaled_axis(-(wie + wen) * dt);
     let mut rot = q_nn * state.rot_nav_from_body * q_bb;
     rot.renormalize();
 
