@@ -181,3 +181,95 @@ fn check_determinability(problem: &Problem, engine: &Engine) -> Result<(), BaErr
         directions.join("; ")
     )))
 }
+
+/// Tangent offset and size of each estimated block in a dense parameter vector.
+pub type DenseIndex = Vec<(BlockId, usize, usize)>;
+
+/// The dense normal matrix `N = JᵀWᵀWJ` of all estimated blocks (tangent space, reduced and
+/// eliminated), for small problems and datum computations. Returns `N` and where each block
+/// sits in it.
+pub fn dense_normal_matrix(problem: &Problem) -> Result<(DMatrix<f64>, DenseIndex), BaError> {
+    let mut engine = Engine::new(problem, LinearSolverType::DenseSchur, usize::MAX)?;
+    engine
+        .linearize()
+        .map_err(|(residual, source)| BaError::InitialEvaluation { residual, source })?;
+    let layout = &engine.layout;
+    let n = layout.num_tangent;
+    let mut normal = DMatrix::zeros(n, n);
+    for rl in &layout.residuals {
+        let slots = &layout.slots[rl.slots.clone()];
+        for sa in slots
+            .iter()
+            .filter(|s| s.jac_offset != crate::engine::layout::NONE)
+        {
+            let ba = &layout.blocks[sa.block];
+            let ja = &engine.jacobian[sa.jac_offset..sa.jac_offset + rl.m * ba.tangent];
+            for sb in slots
+                .iter()
+                .filter(|s| s.jac_offset != crate::engine::layout::NONE)
+            {
+                let bb = &layout.blocks[sb.block];
+                let jb = &engine.jacobian[sb.jac_offset..sb.jac_offset + rl.m * bb.tangent];
+                for r in 0..rl.m {
+                    for i in 0..ba.tangent {
+                        let a = ja[r * ba.tangent + i];
+                        if a == 0.0 {
+                            continue;
+                        }
+                        for j in 0..bb.tangent {
+                            normal[(ba.tangent_offset + i, bb.tangent_offset + j)] +=
+                                a * jb[r * bb.tangent + j];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Undo the Jacobi scaling: N = diag(1/s) Ñ diag(1/s).
+    for j in 0..n {
+        for i in 0..n {
+            normal[(i, j)] /= engine.scale[i] * engine.scale[j];
+        }
+    }
+    let index = layout
+        .blocks
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.state != BlockState::Fixed)
+        .map(|(i, b)| (BlockId(i), b.tangent_offset, b.tangent))
+        .collect();
+    Ok((normal, index))
+}
+
+impl Covariance {
+    /// A cofactor matrix given densely over the blocks of `index`.
+    pub fn from_dense(q: &DMatrix<f64>, index: &DenseIndex) -> Self {
+        let n = q.nrows();
+        Self {
+            reduced: q.as_slice().to_vec(),
+            n,
+            reduced_index: index.iter().map(|&(id, o, t)| (id, (o, t))).collect(),
+            eliminated: BTreeMap::new(),
+        }
+    }
+}
+
+/// The cofactor matrix of a rank-deficient normal matrix under the constraints `B x = 0`
+/// (`B`: d × n with `B G` regular, `G`: n × d spanning the null space of `N`):
+/// `Q_B = (N + BᵀB)⁻¹ − G (BG)⁻¹ (GᵀBᵀ)⁻¹ Gᵀ` (inner constraints when `B` is `Gᵀ` restricted
+/// to the datum parameters).
+pub fn constrained_cofactor(
+    normal: &DMatrix<f64>,
+    null_space: &DMatrix<f64>,
+    constraints: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, BaError> {
+    let bordered = normal + constraints.transpose() * constraints;
+    let inv = bordered.try_inverse().ok_or_else(|| {
+        BaError::RankDeficient("N + BᵀB is singular: the datum does not fix the defect".into())
+    })?;
+    let bg = constraints * null_space;
+    let bg_inv = bg.try_inverse().ok_or_else(|| {
+        BaError::RankDeficient("BG is singular: the constraints do not fix the datum".into())
+    })?;
+    Ok(inv - null_space * &bg_inv * bg_inv.transpose() * null_space.transpose())
+}

@@ -34,7 +34,9 @@ pub mod summary;
 mod engine;
 mod solver;
 
-pub use covariance::{covariance, Covariance};
+pub use covariance::{
+    constrained_cofactor, covariance, dense_normal_matrix, Covariance, DenseIndex,
+};
 pub use engine::Engine;
 pub use error::{BaError, EvalError};
 pub use gradient_check::{check_jacobians, JacobianCheck};

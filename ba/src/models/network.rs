@@ -440,6 +440,96 @@ impl Network {
         Ok(())
     }
 
+    /// A free network by inner constraints on all object points: the datum is the one for
+    /// which the adjusted points deviate least (in the sum of squares) from their current
+    /// coordinates, and the point covariance has the smallest trace of all datums.
+    ///
+    /// Computed as: adjustment with a minimal datum (three well-spread points), then the
+    /// S-transformation — the similarity that best fits the estimated points onto the
+    /// approximations, applied to points and cameras — and the inner-constraint cofactor
+    /// `Q = (N + BᵀB)⁻¹ − G(BG)⁻¹(GᵀBᵀ)⁻¹Gᵀ` from the dense normal matrix (G: the 7 similarity
+    /// directions; B: G's point rows). Control points serve as approximations only. σ0 and the
+    /// interior orientation are those of any minimal datum. Dense: meant for calibration-size
+    /// networks (a few thousand unknowns).
+    pub fn adjust_free_network(&mut self, options: &Options) -> Result<AdjustmentResult, BaError> {
+        let approx: Vec<Point3<f64>> = self.points.iter().map(|p| p.position).collect();
+        let (a, b, c) = spread_points(&approx).ok_or_else(|| BaError::ParameterBlock {
+            block: 0,
+            message: "a free network needs at least three object points not on a line".into(),
+        })?;
+        let mut net = self.clone();
+        net.set_minimal_datum(a, b, c)?;
+        let (mut problem, blocks) = net.build()?;
+        let summary = solve(&mut problem, options)?;
+        net.update_from(&problem, &blocks);
+
+        // S-transformation onto the approximations.
+        let est: Vec<Point3<f64>> = net.points.iter().map(|p| p.position).collect();
+        let (scale, rot, shift) = similarity_fit(&est, &approx);
+        for p in &mut net.points {
+            p.position = Point3::from(scale * (rot * p.position.coords) + shift);
+        }
+        let rot_q = UnitQuaternion::from_matrix(&rot);
+        for im in &mut net.images {
+            im.centre_in_map = Point3::from(scale * (rot * im.centre_in_map.coords) + shift);
+            im.rot_cam_from_map *= rot_q.inverse();
+        }
+
+        // Inner-constraint cofactor at the transformed solution.
+        for p in &mut net.points {
+            p.kind = PointKind::Tie;
+        }
+        let (problem, blocks) = net.build()?;
+        let (normal, index) = crate::covariance::dense_normal_matrix(&problem)?;
+        let n = normal.nrows();
+        let mut g = DMatrix::zeros(n, 7);
+        let mut b = DMatrix::zeros(7, n);
+        let offset = |id: BlockId| index.iter().find(|e| e.0 == id).map(|e| e.1);
+        let similarity_rows = |o: usize, x: &Point3<f64>, g: &mut DMatrix<f64>| {
+            // d(X)/d(translation, rotation ω, scale) = [I, −[X]×, X].
+            for k in 0..3 {
+                g[(o + k, k)] = 1.0;
+                g[(o + k, 6)] = x[k];
+            }
+            let sk = orient_ins::skew(&x.coords);
+            for r in 0..3 {
+                for cidx in 0..3 {
+                    g[(o + r, 3 + cidx)] = -sk[(r, cidx)];
+                }
+            }
+        };
+        for (k, &id) in blocks.points.iter().enumerate() {
+            if let Some(o) = offset(id) {
+                similarity_rows(o, &net.points[k].position, &mut g);
+                for r in 0..3 {
+                    for cidx in 0..7 {
+                        b[(cidx, o + r)] = g[(o + r, cidx)];
+                    }
+                }
+            }
+        }
+        for (k, im) in net.images.iter().enumerate() {
+            if let Some(o) = offset(blocks.centres[k]) {
+                similarity_rows(o, &im.centre_in_map, &mut g);
+            }
+            if let Some(o) = offset(blocks.rotations[k]) {
+                // rot_cam_from_map · Exp(δ) with δ = −ω.
+                for r in 0..3 {
+                    g[(o + r, 3 + r)] = -1.0;
+                }
+            }
+        }
+        let q = crate::covariance::constrained_cofactor(&normal, &g, &b)?;
+        let cov = Covariance::from_dense(&q, &index);
+        let result = net.statistics(&problem, &blocks, summary, &cov);
+        for (dst, src) in self.points.iter_mut().zip(&net.points) {
+            dst.position = src.position;
+        }
+        self.images = net.images;
+        self.cameras = net.cameras;
+        Ok(result)
+    }
+
     /// Adjusts the network in place and returns its statistics.
     pub fn adjust(&mut self, options: &Options) -> Result<AdjustmentResult, BaError> {
         let (mut problem, blocks) = self.build()?;
@@ -589,6 +679,67 @@ impl Network {
             image_rms_mm,
         }
     }
+}
+
+/// Three well-spread points for a minimal datum: the farthest from the centroid, the
+/// farthest from that one, the farthest from the line through both.
+fn spread_points(points: &[Point3<f64>]) -> Option<(usize, usize, usize)> {
+    if points.len() < 3 {
+        return None;
+    }
+    let centroid = points
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
+        / points.len() as f64;
+    let far = |from: &dyn Fn(&Point3<f64>) -> f64| {
+        (0..points.len()).max_by(|&i, &j| from(&points[i]).total_cmp(&from(&points[j])))
+    };
+    let a = far(&|p| (p.coords - centroid).norm())?;
+    let b = far(&|p| (p - points[a]).norm())?;
+    let axis = (points[b] - points[a]).normalize();
+    let c = far(&|p| axis.cross(&(p - points[a])).norm())?;
+    (axis.cross(&(points[c] - points[a])).norm() > 0.0).then_some((a, b, c))
+}
+
+/// The similarity `y ≈ s R x + t` fitting `x` onto `y` in least squares (Umeyama 1991).
+fn similarity_fit(
+    x: &[Point3<f64>],
+    y: &[Point3<f64>],
+) -> (f64, nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>) {
+    let n = x.len() as f64;
+    let mx = x
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
+        / n;
+    let my = y
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
+        / n;
+    let mut sigma = nalgebra::Matrix3::zeros();
+    let mut var_x = 0.0;
+    for (a, b) in x.iter().zip(y) {
+        let (dx, dy) = (a.coords - mx, b.coords - my);
+        sigma += dy * dx.transpose();
+        var_x += dx.norm_squared();
+    }
+    sigma /= n;
+    var_x /= n;
+    let svd = sigma.svd(true, true);
+    let (u, vt) = (svd.u.expect("requested"), svd.v_t.expect("requested"));
+    let mut d = nalgebra::Matrix3::identity();
+    if (u * vt).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    let rot = u * d * vt;
+    let scale = (svd.singular_values.component_mul(&nalgebra::Vector3::new(
+        d[(0, 0)],
+        d[(1, 1)],
+        d[(2, 2)],
+    )))
+    .sum()
+        / var_x;
+    let shift = my - scale * rot * mx;
+    (scale, rot, shift)
 }
 
 #[cfg(test)]
@@ -857,5 +1008,62 @@ mod tests {
         );
         assert_eq!(r.num_observations, 2 * 12 * 80 + 4 * 3 + 1 + 1);
         assert!(r.point_sigma[a].is_some(), "scale-bar points are estimated");
+    }
+
+    #[test]
+    fn inner_constraints_keep_sigma0_and_io_and_minimise_the_point_trace() {
+        let (_, start) = synthetic(0.0005);
+        let tight = Options {
+            max_num_iterations: 200,
+            function_tolerance: 1e-14,
+            parameter_tolerance: 1e-14,
+            ..Options::default()
+        };
+        let mut minimal = start.clone();
+        minimal.set_minimal_datum(40, 55, 71).unwrap();
+        let rm = minimal.adjust(&tight).unwrap();
+        let mut free = start.clone();
+        let rf = free.adjust_free_network(&tight).unwrap();
+        assert_eq!(rf.redundancy, rm.redundancy);
+        assert!(
+            (rf.sigma0 - rm.sigma0).abs() < 1e-9 * rm.sigma0,
+            "{} vs {}",
+            rf.sigma0,
+            rm.sigma0
+        );
+        for i in 0..io::SIZE {
+            let (a, b) = (free.cameras[0].iop[i], minimal.cameras[0].iop[i]);
+            assert!(
+                (a - b).abs() <= 1e-8 * a.abs().max(1e-6),
+                "{}: {a} vs {b}",
+                io::NAMES[i]
+            );
+            if let (Some(x), Some(y)) = (rf.camera_sigma[0][i], rm.camera_sigma[0][i]) {
+                assert!((x - y).abs() < 1e-5 * x, "σ {}: {x} vs {y}", io::NAMES[i]);
+            }
+        }
+        let trace = |r: &AdjustmentResult| -> f64 {
+            r.point_sigma
+                .iter()
+                .flatten()
+                .map(|s| s.iter().map(|v| v * v).sum::<f64>())
+                .sum()
+        };
+        assert!(
+            trace(&rf) < trace(&rm),
+            "inner trace {} ≥ minimal {}",
+            trace(&rf),
+            trace(&rm)
+        );
+        // Inner constraints, translation part: the mean shift from the approximations vanishes.
+        let shift = free
+            .points
+            .iter()
+            .zip(&start.points)
+            .fold(nalgebra::Vector3::zeros(), |s, (a, b)| {
+                s + (a.position - b.position)
+            })
+            / free.points.len() as f64;
+        assert!(shift.norm() < 1e-9, "mean shift {shift}");
     }
 }
