@@ -16,6 +16,7 @@ pub fn run(
     project: &Path,
     control: Option<&Path>,
     check_points_in_adjustment: bool,
+    free_network: bool,
     threads: usize,
     json: bool,
     report: Option<&Path>,
@@ -74,9 +75,12 @@ pub fn run(
         parameter_tolerance: 1e-12,
         ..Options::default()
     };
-    let result = net
-        .adjust(&options)
-        .with_context(|| format!("{}: adjustment", project.display()))?;
+    let result = if free_network {
+        net.adjust_free_network(&options)
+    } else {
+        net.adjust(&options)
+    }
+    .with_context(|| format!("{}: adjustment", project.display()))?;
     // Check points: never in the adjustment; intersected afterwards and compared.
     let mut lines = Vec::new();
     if let Some((points, observations)) = &check {

@@ -44,6 +44,10 @@ enum Command {
         /// by default they stay out of the adjustment and are intersected afterwards.
         #[arg(long)]
         check_points_in_adjustment: bool,
+        /// `control`: the control points define the datum; `free`: free network by inner
+        /// constraints on all object points (control coordinates as approximations only).
+        #[arg(long, default_value = "control", value_parser = ["control", "free"])]
+        datum: String,
         /// Worker threads (0 = all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -150,6 +154,7 @@ fn run(cli: Cli) -> Result<()> {
             project,
             control,
             check_points_in_adjustment,
+            datum,
             threads,
             json,
             report,
@@ -157,6 +162,7 @@ fn run(cli: Cli) -> Result<()> {
             &project,
             control.as_deref(),
             check_points_in_adjustment,
+            datum == "free",
             threads,
             json,
             report.as_deref(),
