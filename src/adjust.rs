@@ -12,16 +12,27 @@ use orient_calib::{
     CheckPointOptions, NetworkOptions,
 };
 
-pub fn run(
-    project: &Path,
-    control: Option<&Path>,
-    check_points_in_adjustment: bool,
-    free_network: bool,
-    threads: usize,
-    json: bool,
-    report: Option<&Path>,
-    start: Instant,
-) -> Result<()> {
+/// What `orient adjust` was asked to do.
+pub struct Request<'a> {
+    pub project: &'a Path,
+    pub control: Option<&'a Path>,
+    pub check_points_in_adjustment: bool,
+    pub free_network: bool,
+    pub threads: usize,
+    pub json: bool,
+    pub report: Option<&'a Path>,
+}
+
+pub fn run(request: &Request<'_>, start: Instant) -> Result<()> {
+    let Request {
+        project,
+        control,
+        check_points_in_adjustment,
+        free_network,
+        threads,
+        json,
+        report,
+    } = *request;
     let is_xml = project
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"));

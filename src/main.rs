@@ -159,13 +159,15 @@ fn run(cli: Cli) -> Result<()> {
             json,
             report,
         } => adjust::run(
-            &project,
-            control.as_deref(),
-            check_points_in_adjustment,
-            datum == "free",
-            threads,
-            json,
-            report.as_deref(),
+            &adjust::Request {
+                project: &project,
+                control: control.as_deref(),
+                check_points_in_adjustment,
+                free_network: datum == "free",
+                threads,
+                json,
+                report: report.as_deref(),
+            },
             start,
         )?,
         Command::Bal {
