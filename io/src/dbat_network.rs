@@ -32,7 +32,9 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Point3, UnitQuaternion};
 use orient_ba::models::camera::{io, Affinity};
-use orient_ba::models::network::{Camera, Image, Network, ObjectPoint, Observation, PointKind};
+use orient_ba::models::network::{
+    Camera, CentrePrior, Image, Network, ObjectPoint, Observation, PointKind,
+};
 
 use crate::dbat::{
     AutoOr, CameraConstant, DbatScript, OperationKind, ParamSetting, PrincipalPoint,
@@ -347,6 +349,48 @@ impl DbatScript {
                 point,
                 sensor_mm,
                 sigma_mm,
+            });
+        }
+        // Prior exterior orientation: camera positions with σ (by image id, or by label).
+        for pe in &self.prior_eo {
+            let file = self.sources.get(pe.source).map_or_else(
+                || self.path.display().to_string(),
+                |s| s.path.display().to_string(),
+            );
+            let parse_error = |field: &str, message: String| IoError::Parse {
+                file: file.clone(),
+                line: pe.line,
+                field: field.into(),
+                message,
+            };
+            let image = match (pe.id, &pe.label) {
+                (Some(id), _) => image_index.get(&id).copied(),
+                (None, Some(label)) => network.images.iter().position(|im| &im.name == label),
+                (None, None) => None,
+            }
+            .ok_or_else(|| {
+                parse_error("id", "the prior names no image of the images table".into())
+            })?;
+            if pe.angles_omega_phi_kappa.is_some() {
+                return Err(parse_error(
+                    "omega",
+                    "priors on the EO angles are not supported yet; give positions only".into(),
+                ));
+            }
+            let Some(centre) = pe.position else { continue };
+            let sigma = match pe.sigma_position {
+                [Some(x), Some(y), Some(z)] => [x, y, z],
+                _ => {
+                    return Err(parse_error(
+                        "sxyz",
+                        "a position prior needs a σ per axis".into(),
+                    ))
+                }
+            };
+            network.centre_priors.push(CentrePrior {
+                image,
+                centre,
+                sigma,
             });
         }
         Ok(DbatNetwork {

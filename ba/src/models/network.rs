@@ -94,6 +94,16 @@ pub struct Network {
     pub distances: Vec<DistanceObservation>,
     /// Priors on interior-orientation parameters (e.g. a lab calibration with σ).
     pub io_priors: Vec<IoPrior>,
+    /// Priors on projection centres (e.g. GNSS camera positions), σ per axis.
+    pub centre_priors: Vec<CentrePrior>,
+}
+
+/// A prior on an image's projection centre (map units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CentrePrior {
+    pub image: usize,
+    pub centre: [f64; 3],
+    pub sigma: [f64; 3],
 }
 
 /// A measured distance between two object points (indices into `points`), map units.
@@ -303,6 +313,32 @@ impl Network {
                 )
                 .with_sigma(d.sigma)
                 .in_group(distance_group),
+            )?;
+        }
+        for (k, pr) in self.centre_priors.iter().enumerate() {
+            let Some(&centre) = centres.get(pr.image) else {
+                return Err(BaError::ResidualBlock {
+                    residual: k,
+                    message: format!(
+                        "centre prior {k} refers to image {} that does not exist",
+                        pr.image
+                    ),
+                });
+            };
+            if pr.sigma.iter().any(|&v| !is_positive(v)) {
+                return Err(BaError::ResidualBlock {
+                    residual: k,
+                    message: format!("centre prior {k}: σ must be > 0, got {:?}", pr.sigma),
+                });
+            }
+            let mut w = vec![0.0; 9];
+            for a in 0..3 {
+                w[a * 4] = 1.0 / pr.sigma[a];
+            }
+            problem.add_residual_block(
+                ResidualBlock::new(Prior::new(&pr.centre), &[centre])
+                    .with_sqrt_information(w)
+                    .in_group(prior_group),
             )?;
         }
         for (k, pr) in self.io_priors.iter().enumerate() {
@@ -562,7 +598,8 @@ impl Network {
             .io_priors
             .iter()
             .map(|p| p.sigma.iter().filter(|s| s.is_some()).count())
-            .sum();
+            .sum::<usize>()
+            + 3 * self.centre_priors.len();
         let num_observations = image_n + control_n + distance_n + prior_n;
         let num_unknowns = summary.num_effective_parameters;
         let redundancy = num_observations.saturating_sub(num_unknowns);
@@ -986,6 +1023,12 @@ mod tests {
             mean,
             sigma,
         });
+        let c0 = truth.images[3].centre_in_map;
+        net.centre_priors.push(CentrePrior {
+            image: 3,
+            centre: [c0.x + 0.002, c0.y, c0.z],
+            sigma: [1e-6; 3],
+        });
         let r = net
             .adjust(&Options {
                 max_num_iterations: 200,
@@ -1006,7 +1049,12 @@ mod tests {
             "c {}",
             net.cameras[0].iop[io::C]
         );
-        assert_eq!(r.num_observations, 2 * 12 * 80 + 4 * 3 + 1 + 1);
+        assert_eq!(r.num_observations, 2 * 12 * 80 + 4 * 3 + 1 + 1 + 3);
+        let held = net.images[3].centre_in_map;
+        assert!(
+            (held.x - (c0.x + 0.002)).abs() < 1e-5,
+            "centre prior holds: {held}"
+        );
         assert!(r.point_sigma[a].is_some(), "scale-bar points are estimated");
     }
 
