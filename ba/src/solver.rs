@@ -90,7 +90,7 @@ fn minimize(
     let mut radius = options.initial_trust_region_radius;
     let mut decrease_factor = 2.0;
 
-    let mut iterations = vec![IterationSummary {
+    let first = IterationSummary {
         iteration: 0,
         cost,
         cost_change: 0.0,
@@ -102,8 +102,13 @@ fn minimize(
         linear_solver_seconds: 0.0,
         iteration_seconds: start.elapsed().as_secs_f64(),
         cumulative_seconds: start.elapsed().as_secs_f64(),
-    }];
-    callback(&iterations[0]);
+    };
+    callback(&first);
+    let mut log = IterationLog {
+        start,
+        iterations: vec![first],
+        callback,
+    };
 
     let (mut successful, mut unsuccessful, mut consecutive_invalid) = (0, 0, 0);
     let mut termination = (gradient_norm <= options.gradient_tolerance)
@@ -164,14 +169,7 @@ fn minimize(
                      equations are not positive definite"
                 )));
             }
-            finish_iteration(
-                &mut it,
-                radius,
-                iteration_start,
-                start,
-                &mut iterations,
-                callback,
-            );
+            log.finish(&mut it, radius, iteration_start);
             continue;
         }
         consecutive_invalid = 0;
@@ -181,14 +179,7 @@ fn minimize(
         if it.step_norm <= options.parameter_tolerance * (x_norm + options.parameter_tolerance) {
             termination = Some(TerminationReason::ParameterTolerance);
             unsuccessful += 1;
-            finish_iteration(
-                &mut it,
-                radius,
-                iteration_start,
-                start,
-                &mut iterations,
-                callback,
-            );
+            log.finish(&mut it, radius, iteration_start);
             break;
         }
 
@@ -199,14 +190,7 @@ fn minimize(
         if it.cost_change.abs() <= options.function_tolerance * cost {
             termination = Some(TerminationReason::FunctionTolerance);
             unsuccessful += 1;
-            finish_iteration(
-                &mut it,
-                radius,
-                iteration_start,
-                start,
-                &mut iterations,
-                callback,
-            );
+            log.finish(&mut it, radius, iteration_start);
             break;
         }
 
@@ -242,14 +226,7 @@ fn minimize(
             decrease_factor *= 2.0;
             unsuccessful += 1;
         }
-        finish_iteration(
-            &mut it,
-            radius,
-            iteration_start,
-            start,
-            &mut iterations,
-            callback,
-        );
+        log.finish(&mut it, radius, iteration_start);
     }
 
     let group_costs = engine
@@ -274,7 +251,7 @@ fn minimize(
         termination: termination.unwrap_or(TerminationReason::MaxIterations),
         initial_cost,
         final_cost: cost,
-        iterations,
+        iterations: log.iterations,
         num_successful_steps: successful,
         num_unsuccessful_steps: unsuccessful,
         num_parameter_blocks: problem.num_parameter_blocks(),
@@ -292,17 +269,20 @@ fn minimize(
     Ok((summary, std::mem::take(&mut engine.x)))
 }
 
-fn finish_iteration(
-    it: &mut IterationSummary,
-    radius: f64,
-    iteration_start: Instant,
+/// The iteration history and the progress callback.
+struct IterationLog<'a> {
     start: Instant,
-    iterations: &mut Vec<IterationSummary>,
-    callback: &mut (dyn FnMut(&IterationSummary) + Send),
-) {
-    it.trust_region_radius = radius;
-    it.iteration_seconds = iteration_start.elapsed().as_secs_f64();
-    it.cumulative_seconds = start.elapsed().as_secs_f64();
-    callback(it);
-    iterations.push(it.clone());
+    iterations: Vec<IterationSummary>,
+    callback: &'a mut (dyn FnMut(&IterationSummary) + Send),
+}
+
+impl IterationLog<'_> {
+    /// Completes `it` (radius after the update, timings), reports it and keeps it.
+    fn finish(&mut self, it: &mut IterationSummary, radius: f64, iteration_start: Instant) {
+        it.trust_region_radius = radius;
+        it.iteration_seconds = iteration_start.elapsed().as_secs_f64();
+        it.cumulative_seconds = self.start.elapsed().as_secs_f64();
+        (self.callback)(it);
+        self.iterations.push(it.clone());
+    }
 }
