@@ -19,6 +19,7 @@ pub mod euler;
 pub mod geodesy;
 pub mod mechanization;
 pub mod rotation;
+pub mod sampling;
 pub mod tmerc;
 pub mod trajectory;
 
@@ -34,4 +35,5 @@ pub use rotation::{
     exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, quaternion_rotate,
     quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3, skew,
 };
+pub use sampling::{NavSample, SamplingError, Trajectory};
 pub use tmerc::{GridPoint, TransverseMercator};

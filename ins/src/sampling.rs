@@ -1,0 +1,289 @@
+//! Trajectory sampling for the adjustment: a [`NavSample`] at any time between the samples of
+//! a navigation solution (e.g. at camera exposure times).
+//!
+//! * Position: cubic Hermite in (φ, λ, h) with the rates from the NED velocity at both ends
+//!   (`φ̇ = v_N/(M+h)`, `λ̇ = v_E/((N+h) cos φ)`, `ḣ = −v_D`); the velocity is the Hermite's
+//!   derivative, so position and velocity are consistent.
+//! * Attitude: `C(τ) = C₀ Exp(φ(τ))` with φ a cubic Hermite from 0 to `Δ = Log(C₀ᵀC₁)` whose end
+//!   derivatives are the body angular rates (`φ̇(0) = ω₀`, `φ̇(1) = J_r⁻¹(Δ) ω₁`); the angular rate
+//!   is `ω = J_r(φ) φ̇`.
+//! * Covariance: linear between the samples.
+//!
+//! Times outside the samples and gaps longer than [`Trajectory::max_gap`] are errors.
+
+use nalgebra::{Matrix6, UnitQuaternion, Vector3};
+
+use crate::geodesy::{Ellipsoid, Geodetic};
+use crate::rotation::{right_jacobian_inv_so3, right_jacobian_so3};
+
+/// One sample of a navigation solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavSample {
+    /// GPS time (s).
+    pub time: f64,
+    pub position: Geodetic,
+    pub vel_in_ned: Vector3<f64>,
+    /// `C_b^n`.
+    pub rot_nav_from_body: UnitQuaternion<f64>,
+    /// `ω_nb^b` (rad/s): the body's angular rate relative to the navigation frame.
+    pub rate_in_body: Vector3<f64>,
+    /// Covariance of (north, east, down position in m; attitude error about the NED axes in
+    /// rad), when known.
+    pub covariance: Option<Matrix6<f64>>,
+}
+
+/// Why a trajectory cannot be sampled at a time.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SamplingError {
+    #[error("time {time:.6} s is outside the trajectory [{start:.6}, {end:.6}] s")]
+    OutsideTrajectory { time: f64, start: f64, end: f64 },
+    #[error("time {time:.6} s falls in a gap of {gap:.3} s (the largest allowed is {max:.3} s)")]
+    Gap { time: f64, gap: f64, max: f64 },
+    #[error("the trajectory's samples are not in increasing time at sample {index}")]
+    NotIncreasing { index: usize },
+}
+
+/// A sampled navigation solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    pub ellipsoid: Ellipsoid,
+    pub samples: Vec<NavSample>,
+    /// Largest interval between two samples that may be interpolated (s).
+    pub max_gap: f64,
+}
+
+fn geodetic_rate(e: &Ellipsoid, p: &Geodetic, v: &Vector3<f64>) -> Vector3<f64> {
+    let rm = e.meridian_radius(p.lat) + p.height;
+    let rn = e.prime_vertical_radius(p.lat) + p.height;
+    Vector3::new(v.x / rm, v.y / (rn * p.lat.cos()), -v.z)
+}
+
+/// Cubic Hermite basis values and derivatives (with respect to τ) at τ.
+fn hermite(tau: f64) -> ([f64; 4], [f64; 4]) {
+    let (t2, t3) = (tau * tau, tau * tau * tau);
+    (
+        [
+            2.0 * t3 - 3.0 * t2 + 1.0,
+            t3 - 2.0 * t2 + tau,
+            -2.0 * t3 + 3.0 * t2,
+            t3 - t2,
+        ],
+        [
+            6.0 * t2 - 6.0 * tau,
+            3.0 * t2 - 4.0 * tau + 1.0,
+            -6.0 * t2 + 6.0 * tau,
+            3.0 * t2 - 2.0 * tau,
+        ],
+    )
+}
+
+impl Trajectory {
+    /// Checks the sample order.
+    pub fn new(
+        ellipsoid: Ellipsoid,
+        samples: Vec<NavSample>,
+        max_gap: f64,
+    ) -> Result<Self, SamplingError> {
+        if let Some(index) = (1..samples.len()).find(|&k| samples[k].time <= samples[k - 1].time) {
+            return Err(SamplingError::NotIncreasing { index });
+        }
+        Ok(Self {
+            ellipsoid,
+            samples,
+            max_gap,
+        })
+    }
+
+    /// The interpolated sample at `time` (see the module doc).
+    pub fn sample_at(&self, time: f64) -> Result<NavSample, SamplingError> {
+        let (first, last) = match (self.samples.first(), self.samples.last()) {
+            (Some(f), Some(l)) => (f, l),
+            _ => {
+                return Err(SamplingError::OutsideTrajectory {
+                    time,
+                    start: f64::NAN,
+                    end: f64::NAN,
+                })
+            }
+        };
+        if !(time >= first.time && time <= last.time) {
+            return Err(SamplingError::OutsideTrajectory {
+                time,
+                start: first.time,
+                end: last.time,
+            });
+        }
+        let k = self
+            .samples
+            .partition_point(|s| s.time <= time)
+            .clamp(1, self.samples.len() - 1);
+        let (a, b) = (&self.samples[k - 1], &self.samples[k]);
+        if a.time == time {
+            return Ok(*a);
+        }
+        let h = b.time - a.time;
+        if h > self.max_gap {
+            return Err(SamplingError::Gap {
+                time,
+                gap: h,
+                max: self.max_gap,
+            });
+        }
+        let tau = (time - a.time) / h;
+        let (w, dw) = hermite(tau);
+        let e = &self.ellipsoid;
+
+        // Position and velocity.
+        let (pa, pb) = (
+            Vector3::new(a.position.lat, a.position.lon, a.position.height),
+            Vector3::new(b.position.lat, b.position.lon, b.position.height),
+        );
+        let (ra, rb) = (
+            geodetic_rate(e, &a.position, &a.vel_in_ned) * h,
+            geodetic_rate(e, &b.position, &b.vel_in_ned) * h,
+        );
+        let p = pa * w[0] + ra * w[1] + pb * w[2] + rb * w[3];
+        let dp = (pa * dw[0] + ra * dw[1] + pb * dw[2] + rb * dw[3]) / h;
+        let position = Geodetic {
+            lat: p.x,
+            lon: p.y,
+            height: p.z,
+        };
+        let rm = e.meridian_radius(p.x) + p.z;
+        let rn = e.prime_vertical_radius(p.x) + p.z;
+        let vel_in_ned = Vector3::new(dp.x * rm, dp.y * rn * p.x.cos(), -dp.z);
+
+        // Attitude and angular rate.
+        let delta = (a.rot_nav_from_body.inverse() * b.rot_nav_from_body).scaled_axis();
+        let (da, db) = (
+            a.rate_in_body * h,
+            right_jacobian_inv_so3(&delta) * b.rate_in_body * h,
+        );
+        let phi = da * w[1] + delta * w[2] + db * w[3];
+        let dphi = (da * dw[1] + delta * dw[2] + db * dw[3]) / h;
+        let rot_nav_from_body = a.rot_nav_from_body * UnitQuaternion::from_scaled_axis(phi);
+        let rate_in_body = right_jacobian_so3(&phi) * dphi;
+
+        let covariance = match (a.covariance, b.covariance) {
+            (Some(ca), Some(cb)) => Some(ca * (1.0 - tau) + cb * tau),
+            _ => None,
+        };
+        Ok(NavSample {
+            time,
+            position,
+            vel_in_ned,
+            rot_nav_from_body,
+            rate_in_body,
+            covariance,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::{simulate_consistent, Plan, Segment};
+
+    #[test]
+    fn ten_hertz_samples_reproduce_a_turning_climbing_flight() {
+        let e = Ellipsoid::WGS84;
+        let plan = Plan {
+            start: Geodetic::from_degrees(40.0, -83.0, 300.0),
+            heading: 0.3,
+            segments: vec![
+                Segment {
+                    duration: 20.0,
+                    speed: 70.0,
+                    heading_rate: 0.0,
+                    vertical_speed: 0.0,
+                },
+                Segment {
+                    duration: 30.0,
+                    speed: 70.0,
+                    heading_rate: 0.06,
+                    vertical_speed: 3.0,
+                },
+                Segment {
+                    duration: 20.0,
+                    speed: 75.0,
+                    heading_rate: -0.04,
+                    vertical_speed: -2.0,
+                },
+            ],
+            transition: 5.0,
+            coordinated_turns: true,
+        };
+        let rate = 200.0;
+        let sim = simulate_consistent(&e, &plan, rate);
+        let dt = 1.0 / rate;
+        // ω_nb^b of the truth by central differences of the attitude.
+        let body_rate = |k: usize| {
+            let (q0, q1) = (
+                sim.states[k - 1].rot_nav_from_body,
+                sim.states[k + 1].rot_nav_from_body,
+            );
+            (q0.inverse() * q1).scaled_axis() / (2.0 * dt)
+        };
+        let samples: Vec<NavSample> = (1..sim.states.len() - 1)
+            .step_by(20)
+            .map(|k| {
+                let s = &sim.states[k];
+                NavSample {
+                    time: s.time,
+                    position: s.position,
+                    vel_in_ned: s.vel_in_ned,
+                    rot_nav_from_body: s.rot_nav_from_body,
+                    rate_in_body: body_rate(k),
+                    covariance: Some(Matrix6::identity() * 1e-4),
+                }
+            })
+            .collect();
+        let end = samples.last().unwrap().time;
+        let traj = Trajectory::new(e, samples, 0.2).unwrap();
+        let (mut max_pos, mut max_att, mut max_vel): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        for s in sim.states.iter().filter(|s| s.time >= dt && s.time <= end) {
+            let got = traj.sample_at(s.time).unwrap();
+            let dn = (got.position.lat - s.position.lat) * e.meridian_radius(s.position.lat);
+            let de = (got.position.lon - s.position.lon)
+                * e.prime_vertical_radius(s.position.lat)
+                * s.position.lat.cos();
+            let dh = got.position.height - s.position.height;
+            max_pos = max_pos.max((dn * dn + de * de + dh * dh).sqrt());
+            max_vel = max_vel.max((got.vel_in_ned - s.vel_in_ned).norm());
+            max_att = max_att.max((got.rot_nav_from_body.inverse() * s.rot_nav_from_body).angle());
+        }
+        let arcsec = max_att.to_degrees() * 3600.0;
+        println!("10 Hz → 200 Hz: position {max_pos:.2e} m, velocity {max_vel:.2e} m/s, attitude {arcsec:.2e}″");
+        assert!(max_pos < 1e-3, "position {max_pos} m");
+        assert!(max_vel < 1e-2, "velocity {max_vel} m/s");
+        assert!(arcsec < 0.1, "attitude {arcsec}″");
+    }
+
+    #[test]
+    fn outside_and_gaps_are_errors() {
+        let s = |t: f64| NavSample {
+            time: t,
+            position: Geodetic::from_degrees(0.0, 0.0, 0.0),
+            vel_in_ned: Vector3::zeros(),
+            rot_nav_from_body: UnitQuaternion::identity(),
+            rate_in_body: Vector3::zeros(),
+            covariance: None,
+        };
+        let traj = Trajectory::new(Ellipsoid::WGS84, vec![s(0.0), s(1.0), s(5.0)], 2.0).unwrap();
+        assert!(traj.sample_at(0.5).is_ok());
+        assert!(matches!(
+            traj.sample_at(-0.1),
+            Err(SamplingError::OutsideTrajectory { .. })
+        ));
+        assert!(matches!(
+            traj.sample_at(3.0),
+            Err(SamplingError::Gap { .. })
+        ));
+        let e = traj.sample_at(3.0).unwrap_err().to_string();
+        assert!(e.contains("gap of 4.000 s"), "{e}");
+        assert!(matches!(
+            Trajectory::new(Ellipsoid::WGS84, vec![s(1.0), s(1.0)], 1.0),
+            Err(SamplingError::NotIncreasing { index: 1 })
+        ));
+    }
+}
