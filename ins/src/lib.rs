@@ -15,6 +15,7 @@
 //! * A rotation vector (angle-axis) `φ` has angle `|φ|` in radians about the unit axis `φ/|φ|`.
 //! * `[v]×` is the skew-symmetric matrix with `[v]× w = v × w`.
 
+pub mod alignment;
 pub mod euler;
 pub mod geodesy;
 pub mod mechanization;
@@ -23,6 +24,7 @@ pub mod sampling;
 pub mod tmerc;
 pub mod trajectory;
 
+pub use alignment::{coarse_alignment, heading_from_velocity, AlignmentError};
 pub use euler::{
     omega_phi_kappa_from_rot, roll_pitch_heading_from_rot_nav_from_body, rot_from_omega_phi_kappa,
     rot_nav_from_body_from_roll_pitch_heading,
