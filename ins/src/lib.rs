@@ -4,10 +4,18 @@
 //! in orient (DESIGN.md §2): the adjustment (`orient-ba`), the calibration workflows and the
 //! simulators all call these functions rather than writing their own.
 //!
-//! The crate grows with the navigation issue (strapdown mechanization, error-state Kalman
-//! filter, RTS smoother, trajectory simulation). Today it holds the SO(3) toolkit the
-//! bundle adjustment needs: the exponential and logarithm maps, their Jacobians and the
-//! rotation of a vector by a rotation vector.
+//! Modules, one concept each:
+//!
+//! * [`rotation`] — SO(3): `Exp`, `Log`, their Jacobians, quaternion rotation with Jacobian;
+//! * [`euler`] — roll-pitch-heading (seed eq. 3) and ω-φ-κ (seed eq. 12), at the edges only;
+//! * [`geodesy`] — ellipsoids, geodetic ↔ ECEF ↔ ENU/NED, radii, normal gravity, Earth and
+//!   transport rates; [`tmerc`] — transverse Mercator / UTM;
+//! * [`mechanization`] — strapdown mechanization on increments in NED and its inverse;
+//! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
+//! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
+//! * [`sampling`] — `NavSample` at any time (e.g. camera exposures).
+//!
+//! Still to come (issue 4): the error-state Kalman filter, RTS smoother, IMU/GNSS error models.
 //!
 //! ## Conventions
 //!
