@@ -1,6 +1,6 @@
 //! SO(3): exponential and logarithm maps, their Jacobians, skew matrices.
 //!
-//! Formulas (φ a rotation vector, θ = |φ|, K = [φ]×):
+//! Formulas (φ a rotation vector, θ = |φ|, K = `[φ]×`):
 //!
 //! * `Exp(φ) = I + sin θ/θ · K + (1 − cos θ)/θ² · K²` (Rodrigues);
 //! * left Jacobian `J_l(φ) = I + (1 − cos θ)/θ² · K + (θ − sin θ)/θ³ · K²`, with
