@@ -29,13 +29,20 @@
 //!   points, prior EO, cameras, operations), read into plain structs that mirror the files.
 //! * [`photomodeler`] — PhotoModeler "Bundle Soln" text exports, PhotoModeler 2D/3D point
 //!   tables, and the control-point files beside them.
+//! * [`dbat_network`], [`pm_network`] — those projects as an adjustment `Network`.
+//! * [`kfgins`] — KF-GINS / i2Nav text files: IMU increments, GNSS fixes, the navigation
+//!   output, and the YAML configuration.
+//! * [`sbet`] — Applanix SBET and SMRMSG binary trajectories (velocities kept in the wander
+//!   frame as stored).
 
 pub mod bal;
 pub mod dbat;
 pub mod dbat_network;
 pub mod error;
+pub mod kfgins;
 pub mod photomodeler;
 pub mod pm_network;
+pub mod sbet;
 #[cfg(test)]
 mod test_support;
 mod text;

@@ -1,0 +1,1177 @@
+//! KF-GINS / i2Nav text formats (<https://github.com/i2Nav-WHU/KF-GINS>): the IMU increment
+//! file, the GNSS position file, the navigation result file, and the YAML configuration.
+//!
+//! All text files are whitespace separated, one record per line; blank lines and lines whose
+//! first non-blank character is `#` are skipped. Columns beyond the documented ones are ignored
+//! (KF-GINS itself reads only the first seven IMU columns, `imudatalen`).
+//!
+//! * **IMU** ([`read_imu`]): `sow  Δθx Δθy Δθz [rad]  Δvx Δvy Δvz [m/s]`, body frame
+//!   forward-right-down (orient's `body`). Times are GPS seconds of week and must increase
+//!   strictly; the `dt` of a record is its time minus the previous record's time, and the first
+//!   record takes the second interval (`t1 − t0`), so a file needs at least two records.
+//! * **GNSS** ([`read_gnss`]): `sow  lat [deg]  lon [deg]  h [m]  σN σE σD [m]` → [`GnssFix`];
+//!   times strictly increasing, σ > 0.
+//! * **Navigation result** ([`write_nav`], [`read_nav`]): `week sow lat lon [deg] h [m]
+//!   vN vE vD [m/s] roll pitch yaw [deg]` (the layout of KF-GINS's `KF_GINS_Navresult.nav` and of
+//!   the demo's `truth.nav`). Attitude is the roll-pitch-heading sequence of seed eq. 3
+//!   (`orient_ins::roll_pitch_heading_from_rot_nav_from_body`), written with yaw in (−180°, 180°];
+//!   the reader accepts any finite angle (e.g. 185.7°).
+//! * **Configuration** ([`read_config`]): the KF-GINS YAML file read as is into
+//!   [`KfGinsConfig`], units as in the file and named in the field names. The YAML is parsed by
+//!   a small reader in this module (no YAML crate) that handles exactly the layout KF-GINS uses —
+//!   `key: scalar`, `key: [a, b, c]` and one level of nested `key:` blocks, `#` comments, quoted
+//!   strings — and reports anything else (block sequences `- x`, anchors, multi-line flow
+//!   lists, deeper nesting, tabs in indentation, duplicate keys) as an error with its line, so
+//!   every error names file, line and field. Unknown keys are **kept** in
+//!   [`KfGinsConfig::unknown_keys`] with their line and raw text.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use orient_ins::{
+    roll_pitch_heading_from_rot_nav_from_body, rot_nav_from_body_from_roll_pitch_heading, Geodetic,
+    ImuIncrement, NavState,
+};
+
+use crate::text::{
+    is_blank_or_comment, number, numbered_lines, parse_error, positive, read_text, show,
+};
+use crate::IoError;
+
+/// One GNSS position fix of a KF-GINS GNSS file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GnssFix {
+    /// GPS seconds of week (s).
+    pub time: f64,
+    /// Antenna position (rad, rad, m ellipsoidal).
+    pub position: Geodetic,
+    /// Standard deviations north, east, down (m).
+    pub sigma_ned: [f64; 3],
+}
+
+/// One record of a KF-GINS navigation result file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavEpoch {
+    /// GPS week (KF-GINS writes 0 when it does not know it).
+    pub week: u32,
+    /// The state; `state.time` is the second of week.
+    pub state: NavState,
+}
+
+fn name(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// The data lines of `text`: number and fields, at least `min` fields each.
+fn records<'a>(
+    text: &'a str,
+    file: &str,
+    columns: &[&str],
+) -> Result<Vec<(usize, Vec<&'a str>)>, IoError> {
+    let mut out = Vec::new();
+    for (line, content) in numbered_lines(text) {
+        if is_blank_or_comment(content) {
+            continue;
+        }
+        let fields: Vec<&str> = content.split_whitespace().collect();
+        if fields.len() < columns.len() {
+            return Err(parse_error(
+                file,
+                line,
+                columns[fields.len()],
+                format!(
+                    "missing: the record has {} of {} columns",
+                    fields.len(),
+                    columns.len()
+                ),
+            ));
+        }
+        out.push((line, fields));
+    }
+    Ok(out)
+}
+
+fn check_increasing(file: &str, line: usize, prev: Option<f64>, time: f64) -> Result<(), IoError> {
+    match prev {
+        Some(p) if time <= p => Err(parse_error(
+            file,
+            line,
+            "time",
+            format!("time {time} s does not increase (previous record: {p} s)"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+const IMU_COLUMNS: [&str; 7] = [
+    "time", "dtheta_x", "dtheta_y", "dtheta_z", "dvel_x", "dvel_y", "dvel_z",
+];
+
+/// Reads a KF-GINS IMU file (see the module documentation).
+pub fn read_imu(path: &Path) -> Result<Vec<ImuIncrement>, IoError> {
+    parse_imu(&read_text(path)?, &name(path))
+}
+
+/// Parses the text of a KF-GINS IMU file; `file` names it in errors.
+pub fn parse_imu(text: &str, file: &str) -> Result<Vec<ImuIncrement>, IoError> {
+    let recs = records(text, file, &IMU_COLUMNS)?;
+    let mut out: Vec<ImuIncrement> = Vec::with_capacity(recs.len());
+    for (line, fields) in &recs {
+        let mut v = [0.0; 7];
+        for (k, value) in v.iter_mut().enumerate() {
+            *value = number(file, *line, IMU_COLUMNS[k], fields[k])?;
+        }
+        let prev = out.last().map(|r| r.time);
+        check_increasing(file, *line, prev, v[0])?;
+        out.push(ImuIncrement {
+            time: v[0],
+            dt: prev.map_or(0.0, |p| v[0] - p),
+            dtheta: Vector3::new(v[1], v[2], v[3]),
+            dvel: Vector3::new(v[4], v[5], v[6]),
+        });
+    }
+    match out.len() {
+        0 | 1 => {
+            let line = numbered_lines(text).count().max(1);
+            Err(parse_error(
+                file,
+                line,
+                "time",
+                format!(
+                    "an IMU file needs at least two records to define the sampling interval, found {}",
+                    out.len()
+                ),
+            ))
+        }
+        _ => {
+            out[0].dt = out[1].dt;
+            Ok(out)
+        }
+    }
+}
+
+const GNSS_COLUMNS: [&str; 7] = [
+    "time",
+    "lat_deg",
+    "lon_deg",
+    "height_m",
+    "sigma_n_m",
+    "sigma_e_m",
+    "sigma_d_m",
+];
+
+/// Reads a KF-GINS GNSS position file (see the module documentation).
+pub fn read_gnss(path: &Path) -> Result<Vec<GnssFix>, IoError> {
+    parse_gnss(&read_text(path)?, &name(path))
+}
+
+/// Parses the text of a KF-GINS GNSS file; `file` names it in errors.
+pub fn parse_gnss(text: &str, file: &str) -> Result<Vec<GnssFix>, IoError> {
+    let recs = records(text, file, &GNSS_COLUMNS)?;
+    let mut out: Vec<GnssFix> = Vec::with_capacity(recs.len());
+    for (line, fields) in &recs {
+        let line = *line;
+        let time = number(file, line, "time", fields[0])?;
+        let lat = latitude(file, line, "lat_deg", fields[1])?;
+        let lon = number(file, line, "lon_deg", fields[2])?;
+        let height = number(file, line, "height_m", fields[3])?;
+        let mut sigma_ned = [0.0; 3];
+        for (k, s) in sigma_ned.iter_mut().enumerate() {
+            *s = positive(file, line, GNSS_COLUMNS[4 + k], fields[4 + k])?;
+        }
+        check_increasing(file, line, out.last().map(|f| f.time), time)?;
+        out.push(GnssFix {
+            time,
+            position: Geodetic::from_degrees(lat, lon, height),
+            sigma_ned,
+        });
+    }
+    Ok(out)
+}
+
+fn latitude(file: &str, line: usize, field: &str, token: &str) -> Result<f64, IoError> {
+    let lat = number(file, line, field, token)?;
+    if (-90.0..=90.0).contains(&lat) {
+        Ok(lat)
+    } else {
+        Err(parse_error(
+            file,
+            line,
+            field,
+            format!("latitude `{}` is outside [-90, 90] degrees", show(token)),
+        ))
+    }
+}
+
+const NAV_COLUMNS: [&str; 11] = [
+    "week",
+    "time",
+    "lat_deg",
+    "lon_deg",
+    "height_m",
+    "vel_n",
+    "vel_e",
+    "vel_d",
+    "roll_deg",
+    "pitch_deg",
+    "yaw_deg",
+];
+
+/// Writes a KF-GINS navigation result file (atomically), one line per state, values with 17
+/// significant digits. `week` is written in the first column of every line.
+pub fn write_nav(path: &Path, week: u32, states: &[NavState]) -> Result<(), IoError> {
+    let file = name(path);
+    let mut text = String::new();
+    for (i, s) in states.iter().enumerate() {
+        let r = s.rot_nav_from_body.to_rotation_matrix();
+        let (roll, pitch, yaw) = roll_pitch_heading_from_rot_nav_from_body(r.matrix());
+        let values = [
+            s.time,
+            s.position.lat.to_degrees(),
+            s.position.lon.to_degrees(),
+            s.position.height,
+            s.vel_in_ned.x,
+            s.vel_in_ned.y,
+            s.vel_in_ned.z,
+            roll.to_degrees(),
+            pitch.to_degrees(),
+            yaw.to_degrees(),
+        ];
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(IoError::Invalid {
+                file,
+                field: format!("state[{i}].{}", NAV_COLUMNS[k + 1]),
+                message: format!("not a finite number: {}", values[k]),
+            });
+        }
+        let _ = write!(text, "{week}");
+        for v in values {
+            let _ = write!(text, " {v:.16e}");
+        }
+        text.push('\n');
+    }
+    crate::write_atomically(path, text.as_bytes())
+}
+
+/// Reads a KF-GINS navigation result file (or the demo's `truth.nav`). The week may be written
+/// as an integer or as a number with an integral value (`0.000`).
+pub fn read_nav(path: &Path) -> Result<Vec<NavEpoch>, IoError> {
+    parse_nav(&read_text(path)?, &name(path))
+}
+
+/// Parses the text of a KF-GINS navigation result file; `file` names it in errors.
+pub fn parse_nav(text: &str, file: &str) -> Result<Vec<NavEpoch>, IoError> {
+    let recs = records(text, file, &NAV_COLUMNS)?;
+    let mut out = Vec::with_capacity(recs.len());
+    for (line, fields) in &recs {
+        let line = *line;
+        let week_value = number(file, line, "week", fields[0])?;
+        if week_value.fract() != 0.0 || !(0.0..=f64::from(u32::MAX)).contains(&week_value) {
+            return Err(parse_error(
+                file,
+                line,
+                "week",
+                format!(
+                    "expected a non-negative whole week number, found `{}`",
+                    show(fields[0])
+                ),
+            ));
+        }
+        let mut v = [0.0; 10];
+        for (k, value) in v.iter_mut().enumerate() {
+            *value = if k == 1 {
+                latitude(file, line, NAV_COLUMNS[2], fields[2])?
+            } else {
+                number(file, line, NAV_COLUMNS[k + 1], fields[k + 1])?
+            };
+        }
+        let rot = rot_nav_from_body_from_roll_pitch_heading(
+            v[7].to_radians(),
+            v[8].to_radians(),
+            v[9].to_radians(),
+        );
+        out.push(NavEpoch {
+            // Checked above: whole and within u32.
+            week: week_value as u32,
+            state: NavState {
+                time: v[0],
+                position: Geodetic::from_degrees(v[1], v[2], v[3]),
+                vel_in_ned: Vector3::new(v[4], v[5], v[6]),
+                rot_nav_from_body: UnitQuaternion::from_rotation_matrix(
+                    &Rotation3::from_matrix_unchecked(rot),
+                ),
+            },
+        });
+    }
+    Ok(out)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Configuration
+// ---------------------------------------------------------------------------------------------
+
+/// The IMU noise model of a KF-GINS configuration (`imunoise:` block), units as in the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KfGinsImuNoise {
+    /// `arw`: angular random walk per axis (deg/√h).
+    pub arw_deg_per_sqrt_h: [f64; 3],
+    /// `vrw`: velocity random walk per axis (m/s/√h).
+    pub vrw_m_per_s_per_sqrt_h: [f64; 3],
+    /// `gbstd`: gyro bias standard deviation (deg/h).
+    pub gyro_bias_std_deg_per_h: [f64; 3],
+    /// `abstd`: accelerometer bias standard deviation (mGal).
+    pub accel_bias_std_mgal: [f64; 3],
+    /// `gsstd`: gyro scale-factor standard deviation (ppm).
+    pub gyro_scale_std_ppm: [f64; 3],
+    /// `asstd`: accelerometer scale-factor standard deviation (ppm).
+    pub accel_scale_std_ppm: [f64; 3],
+    /// `corrtime`: correlation time of the first-order Gauss–Markov bias and scale errors (h).
+    pub corr_time_h: f64,
+}
+
+/// A key the reader does not know, kept with its line and raw value text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnknownKey {
+    /// Key path, e.g. `gnssoutage` or `imunoise.extra`.
+    pub key: String,
+    /// 1-based line of the key.
+    pub line: usize,
+    /// The value as written (comment removed); empty for a block key.
+    pub raw: String,
+}
+
+/// A KF-GINS YAML configuration read as is (units as in the file, named in the field names;
+/// axes of IMU quantities forward-right-down). The YAML key of each field is given in its
+/// documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KfGinsConfig {
+    /// `imupath`.
+    pub imu_path: String,
+    /// `gnsspath`.
+    pub gnss_path: String,
+    /// `outputpath` (optional).
+    pub output_path: Option<String>,
+    /// `imudatalen`: number of IMU columns (default 7).
+    pub imu_data_columns: u64,
+    /// `imudatarate` (Hz).
+    pub imu_data_rate_hz: f64,
+    /// `starttime`: GPS seconds of week (s).
+    pub start_time_s: f64,
+    /// `endtime` (s); `None` when the file says `-1` (process to the end of the IMU file).
+    pub end_time_s: Option<f64>,
+    /// `initpos`: latitude (deg), longitude (deg), ellipsoidal height (m).
+    pub init_lat_lon_deg_height_m: [f64; 3],
+    /// `initvel`: north, east, down (m/s).
+    pub init_vel_ned_m_per_s: [f64; 3],
+    /// `initatt`: roll, pitch, yaw (deg), ZYX sequence (= seed eq. 3).
+    pub init_roll_pitch_yaw_deg: [f64; 3],
+    /// `initgyrbias` (deg/h); zeros if absent.
+    pub init_gyro_bias_deg_per_h: [f64; 3],
+    /// `initaccbias` (mGal); zeros if absent.
+    pub init_accel_bias_mgal: [f64; 3],
+    /// `initgyrscale` (ppm); zeros if absent.
+    pub init_gyro_scale_ppm: [f64; 3],
+    /// `initaccscale` (ppm); zeros if absent.
+    pub init_accel_scale_ppm: [f64; 3],
+    /// `initposstd`: north, east, down (m).
+    pub init_pos_std_ned_m: [f64; 3],
+    /// `initvelstd`: north, east, down (m/s).
+    pub init_vel_std_ned_m_per_s: [f64; 3],
+    /// `initattstd`: roll, pitch, yaw (deg).
+    pub init_att_std_roll_pitch_yaw_deg: [f64; 3],
+    /// `initbgstd` (deg/h); `None` if absent (KF-GINS then uses `imunoise.gbstd`).
+    pub init_gyro_bias_std_deg_per_h: Option<[f64; 3]>,
+    /// `initbastd` (mGal); `None` if absent (then `imunoise.abstd`).
+    pub init_accel_bias_std_mgal: Option<[f64; 3]>,
+    /// `initsgstd` (ppm); `None` if absent (then `imunoise.gsstd`).
+    pub init_gyro_scale_std_ppm: Option<[f64; 3]>,
+    /// `initsastd` (ppm); `None` if absent (then `imunoise.asstd`).
+    pub init_accel_scale_std_ppm: Option<[f64; 3]>,
+    /// `imunoise`.
+    pub imu_noise: KfGinsImuNoise,
+    /// `antlever`: GNSS antenna lever arm, forward, right, down in the IMU frame (m).
+    pub antenna_lever_arm_in_body_m: [f64; 3],
+    /// Keys not listed above, in file order.
+    pub unknown_keys: Vec<UnknownKey>,
+}
+
+#[derive(Debug)]
+enum Value {
+    Scalar(String),
+    List(Vec<String>),
+    Map(Vec<Entry>),
+}
+
+#[derive(Debug)]
+struct Entry {
+    key: String,
+    line: usize,
+    raw: String,
+    value: Value,
+}
+
+/// Removes a `#` comment (at the start or after a blank, outside quotes).
+fn strip_comment(line: &str) -> &str {
+    let mut quote = None;
+    let mut prev_blank = true;
+    for (i, c) in line.char_indices() {
+        match quote {
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+            None if c == '"' || c == '\'' => quote = Some(c),
+            None if c == '#' && prev_blank => return &line[..i],
+            None => {}
+        }
+        prev_blank = c == ' ' || c == '\t';
+    }
+    line
+}
+
+fn unquote(file: &str, line: usize, key: &str, text: &str) -> Result<String, IoError> {
+    let t = text.trim();
+    for q in ['"', '\''] {
+        if let Some(rest) = t.strip_prefix(q) {
+            return match rest.strip_suffix(q) {
+                Some(inner) if !rest.is_empty() => Ok(inner.to_owned()),
+                _ => Err(parse_error(
+                    file,
+                    line,
+                    key,
+                    format!("unterminated {q} quote"),
+                )),
+            };
+        }
+    }
+    Ok(t.to_owned())
+}
+
+fn parse_value(file: &str, line: usize, key: &str, text: &str) -> Result<Value, IoError> {
+    let t = text.trim();
+    if let Some(rest) = t.strip_prefix('[') {
+        let inner = rest.strip_suffix(']').ok_or_else(|| {
+            parse_error(
+                file,
+                line,
+                key,
+                "a `[` list must close with `]` on the same line (multi-line lists are not supported)",
+            )
+        })?;
+        if inner.trim().is_empty() {
+            return Ok(Value::List(Vec::new()));
+        }
+        let items = inner
+            .split(',')
+            .map(|item| unquote(file, line, key, item))
+            .collect::<Result<Vec<_>, _>>()?;
+        return Ok(Value::List(items));
+    }
+    if t.starts_with(['{', '&', '*', '|', '>', '!']) || t == "-" || t.starts_with("- ") {
+        return Err(parse_error(
+            file,
+            line,
+            key,
+            format!("unsupported YAML construct `{}`", show(t)),
+        ));
+    }
+    Ok(Value::Scalar(unquote(file, line, key, t)?))
+}
+
+/// Parses the KF-GINS YAML subset into top-level entries.
+fn parse_yaml(text: &str, file: &str) -> Result<Vec<Entry>, IoError> {
+    let mut top: Vec<Entry> = Vec::new();
+    // Whether the last top-level entry is an open block (`key:` with nothing after it).
+    let mut open_block = false;
+    for (line, raw_line) in numbered_lines(text) {
+        let content = strip_comment(raw_line).trim_end();
+        if content.trim().is_empty() {
+            continue;
+        }
+        let indent_text = &content[..content.len() - content.trim_start().len()];
+        if indent_text.contains('\t') {
+            return Err(parse_error(
+                file,
+                line,
+                "indentation",
+                "tabs are not allowed in YAML indentation",
+            ));
+        }
+        let body = content.trim_start();
+        if body == "---" || body == "..." {
+            continue;
+        }
+        let Some((key_text, value_text)) = body
+            .split_once(':')
+            .filter(|(_, v)| v.is_empty() || v.starts_with(' '))
+        else {
+            return Err(parse_error(
+                file,
+                line,
+                show(body),
+                "expected `key: value` (block sequences `- item` and other YAML constructs are not supported)",
+            ));
+        };
+        let key = unquote(file, line, key_text, key_text)?;
+        let nested = !indent_text.is_empty();
+        let path = if nested {
+            match top.last() {
+                Some(parent) if open_block => format!("{}.{key}", parent.key),
+                _ => {
+                    return Err(parse_error(
+                        file,
+                        line,
+                        key,
+                        "indented key without a parent block key (`name:` on its own line)",
+                    ))
+                }
+            }
+        } else {
+            key.clone()
+        };
+        let value_text = value_text.trim();
+        let value = if value_text.is_empty() {
+            if nested {
+                return Err(parse_error(
+                    file,
+                    line,
+                    path,
+                    "nesting deeper than one level is not supported",
+                ));
+            }
+            Value::Map(Vec::new())
+        } else {
+            parse_value(file, line, &path, value_text)?
+        };
+        let entry = Entry {
+            key,
+            line,
+            raw: value_text.to_owned(),
+            value,
+        };
+        let siblings: &mut Vec<Entry> = if nested {
+            match top.last_mut().map(|p| &mut p.value) {
+                Some(Value::Map(children)) => children,
+                _ => {
+                    return Err(parse_error(
+                        file,
+                        line,
+                        path,
+                        "indented key without a parent block key",
+                    ))
+                }
+            }
+        } else {
+            &mut top
+        };
+        if let Some(first) = siblings.iter().find(|e| e.key == entry.key) {
+            return Err(parse_error(
+                file,
+                line,
+                path,
+                format!("duplicate key (first on line {})", first.line),
+            ));
+        }
+        open_block = !nested && matches!(entry.value, Value::Map(_)) || (nested && open_block);
+        siblings.push(entry);
+    }
+    Ok(top)
+}
+
+/// Typed access to the entries of one YAML mapping, remembering which keys were used.
+struct Fields<'a> {
+    file: &'a str,
+    prefix: &'a str,
+    entries: &'a [Entry],
+    used: Vec<bool>,
+    /// Line reported for a missing key.
+    missing_line: usize,
+}
+
+impl<'a> Fields<'a> {
+    fn new(file: &'a str, prefix: &'a str, entries: &'a [Entry], missing_line: usize) -> Self {
+        Self {
+            file,
+            prefix,
+            entries,
+            used: vec![false; entries.len()],
+            missing_line,
+        }
+    }
+
+    fn path(&self, key: &str) -> String {
+        if self.prefix.is_empty() {
+            key.to_owned()
+        } else {
+            format!("{}.{key}", self.prefix)
+        }
+    }
+
+    fn get(&mut self, key: &str) -> Option<&'a Entry> {
+        let i = self.entries.iter().position(|e| e.key == key)?;
+        self.used[i] = true;
+        Some(&self.entries[i])
+    }
+
+    fn require(&mut self, key: &str) -> Result<&'a Entry, IoError> {
+        let line = self.missing_line;
+        let path = self.path(key);
+        self.get(key)
+            .ok_or_else(|| parse_error(self.file, line, path, "missing required key"))
+    }
+
+    fn scalar_of(&self, key: &str, e: &'a Entry) -> Result<&'a str, IoError> {
+        match &e.value {
+            Value::Scalar(s) => Ok(s),
+            _ => Err(parse_error(
+                self.file,
+                e.line,
+                self.path(key),
+                "expected a single value",
+            )),
+        }
+    }
+
+    fn string(&mut self, key: &str) -> Result<String, IoError> {
+        let e = self.require(key)?;
+        self.scalar_of(key, e).map(str::to_owned)
+    }
+
+    fn opt_string(&mut self, key: &str) -> Result<Option<String>, IoError> {
+        match self.get(key) {
+            Some(e) => self.scalar_of(key, e).map(|s| Some(s.to_owned())),
+            None => Ok(None),
+        }
+    }
+
+    fn number_of(&self, key: &str, e: &'a Entry) -> Result<f64, IoError> {
+        let s = self.scalar_of(key, e)?;
+        number(self.file, e.line, &self.path(key), s)
+    }
+
+    fn number(&mut self, key: &str) -> Result<f64, IoError> {
+        let e = self.require(key)?;
+        self.number_of(key, e)
+    }
+
+    fn opt_number(&mut self, key: &str) -> Result<Option<f64>, IoError> {
+        match self.get(key) {
+            Some(e) => self.number_of(key, e).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    fn vec3_of(&self, key: &str, e: &'a Entry) -> Result<[f64; 3], IoError> {
+        let path = self.path(key);
+        let Value::List(items) = &e.value else {
+            return Err(parse_error(
+                self.file,
+                e.line,
+                path,
+                "expected a list `[a, b, c]`",
+            ));
+        };
+        if items.len() != 3 {
+            return Err(parse_error(
+                self.file,
+                e.line,
+                path,
+                format!("expected 3 values, found {}", items.len()),
+            ));
+        }
+        let mut v = [0.0; 3];
+        for (k, item) in items.iter().enumerate() {
+            v[k] = number(self.file, e.line, &format!("{path}[{k}]"), item)?;
+        }
+        Ok(v)
+    }
+
+    fn vec3(&mut self, key: &str) -> Result<[f64; 3], IoError> {
+        let e = self.require(key)?;
+        self.vec3_of(key, e)
+    }
+
+    fn opt_vec3(&mut self, key: &str) -> Result<Option<[f64; 3]>, IoError> {
+        match self.get(key) {
+            Some(e) => self.vec3_of(key, e).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    fn unknown(&self, out: &mut Vec<UnknownKey>) {
+        for (e, used) in self.entries.iter().zip(&self.used) {
+            if !used {
+                out.push(UnknownKey {
+                    key: self.path(&e.key),
+                    line: e.line,
+                    raw: e.raw.clone(),
+                });
+            }
+        }
+    }
+}
+
+/// Reads a KF-GINS YAML configuration (see the module documentation).
+pub fn read_config(path: &Path) -> Result<KfGinsConfig, IoError> {
+    parse_config(&read_text(path)?, &name(path))
+}
+
+/// Parses the text of a KF-GINS YAML configuration; `file` names it in errors. A missing key
+/// is reported at the last line of the file (or of its block).
+pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
+    let top = parse_yaml(text, file)?;
+    let last_line = numbered_lines(text).count().max(1);
+    let mut f = Fields::new(file, "", &top, last_line);
+
+    let noise_entry = f.require("imunoise")?;
+    let Value::Map(noise_entries) = &noise_entry.value else {
+        return Err(parse_error(
+            file,
+            noise_entry.line,
+            "imunoise",
+            "expected a block of keys (`imunoise:` followed by indented `arw: [...]`, …)",
+        ));
+    };
+    let noise_line = noise_entries.last().map_or(noise_entry.line, |e| e.line);
+    let mut n = Fields::new(file, "imunoise", noise_entries, noise_line);
+    let imu_noise = KfGinsImuNoise {
+        arw_deg_per_sqrt_h: n.vec3("arw")?,
+        vrw_m_per_s_per_sqrt_h: n.vec3("vrw")?,
+        gyro_bias_std_deg_per_h: n.vec3("gbstd")?,
+        accel_bias_std_mgal: n.vec3("abstd")?,
+        gyro_scale_std_ppm: n.vec3("gsstd")?,
+        accel_scale_std_ppm: n.vec3("asstd")?,
+        corr_time_h: n.number("corrtime")?,
+    };
+
+    let imu_data_columns = match f.get("imudatalen") {
+        Some(e) => {
+            let s = f.scalar_of("imudatalen", e)?;
+            crate::text::unsigned(file, e.line, "imudatalen", s)?
+        }
+        None => 7,
+    };
+    let end_time_s = f.opt_number("endtime")?.filter(|&t| t != -1.0);
+    let mut config = KfGinsConfig {
+        imu_path: f.string("imupath")?,
+        gnss_path: f.string("gnsspath")?,
+        output_path: f.opt_string("outputpath")?,
+        imu_data_columns,
+        imu_data_rate_hz: f.number("imudatarate")?,
+        start_time_s: f.number("starttime")?,
+        end_time_s,
+        init_lat_lon_deg_height_m: f.vec3("initpos")?,
+        init_vel_ned_m_per_s: f.vec3("initvel")?,
+        init_roll_pitch_yaw_deg: f.vec3("initatt")?,
+        init_gyro_bias_deg_per_h: f.opt_vec3("initgyrbias")?.unwrap_or_default(),
+        init_accel_bias_mgal: f.opt_vec3("initaccbias")?.unwrap_or_default(),
+        init_gyro_scale_ppm: f.opt_vec3("initgyrscale")?.unwrap_or_default(),
+        init_accel_scale_ppm: f.opt_vec3("initaccscale")?.unwrap_or_default(),
+        init_pos_std_ned_m: f.vec3("initposstd")?,
+        init_vel_std_ned_m_per_s: f.vec3("initvelstd")?,
+        init_att_std_roll_pitch_yaw_deg: f.vec3("initattstd")?,
+        init_gyro_bias_std_deg_per_h: f.opt_vec3("initbgstd")?,
+        init_accel_bias_std_mgal: f.opt_vec3("initbastd")?,
+        init_gyro_scale_std_ppm: f.opt_vec3("initsgstd")?,
+        init_accel_scale_std_ppm: f.opt_vec3("initsastd")?,
+        imu_noise,
+        antenna_lever_arm_in_body_m: f.vec3("antlever")?,
+        unknown_keys: Vec::new(),
+    };
+    if let Some(e) = f.get("initpos") {
+        if !(-90.0..=90.0).contains(&config.init_lat_lon_deg_height_m[0]) {
+            return Err(parse_error(
+                file,
+                e.line,
+                "initpos[0]",
+                "latitude is outside [-90, 90] degrees",
+            ));
+        }
+    }
+    f.unknown(&mut config.unknown_keys);
+    n.unknown(&mut config.unknown_keys);
+    config.unknown_keys.sort_by_key(|k| k.line);
+    Ok(config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::{shared_file, temp_files};
+
+    fn parse_err(e: IoError) -> (String, usize, String, String) {
+        match e {
+            IoError::Parse {
+                file,
+                line,
+                field,
+                message,
+            } => (file, line, field, message),
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+
+    const IMU: &str = "# sow dtheta dvel\n\
+        100.000 1e-5 -2e-5 3e-5 0.001 0.002 -0.049\n\
+        \n\
+        100.005 1.5e-5 -2e-5 3e-5 0.001 0.002 -0.049 99\n\
+        100.010 2e-5 -2e-5 3e-5 0.001 0.002 -0.049\n";
+
+    #[test]
+    fn imu_file_reads_with_intervals() {
+        let dir = temp_files("kfgins-imu", &[("imu.txt", IMU)]);
+        let imu = read_imu(&dir.join("imu.txt")).unwrap();
+        assert_eq!(imu.len(), 3);
+        assert_eq!(imu[0].time, 100.0);
+        assert_eq!(imu[0].dt, 100.005 - 100.0);
+        assert_eq!(imu[1].dt, 100.005 - 100.0);
+        assert_eq!(imu[2].dt, 100.010 - 100.005);
+        assert_eq!(imu[1].dtheta, Vector3::new(1.5e-5, -2e-5, 3e-5));
+        assert_eq!(imu[2].dvel, Vector3::new(0.001, 0.002, -0.049));
+    }
+
+    #[test]
+    fn imu_errors_name_line_and_field() {
+        let bad_number = IMU.replace("1.5e-5", "x");
+        let (file, line, field, message) =
+            parse_err(parse_imu(&bad_number, "imu.txt").unwrap_err());
+        assert_eq!(
+            (file.as_str(), line, field.as_str()),
+            ("imu.txt", 4, "dtheta_x")
+        );
+        assert!(message.contains("`x`"), "{message}");
+
+        let back_in_time = IMU.replace("100.010", "100.005");
+        let e = parse_imu(&back_in_time, "imu.txt").unwrap_err();
+        assert!(
+            e.to_string().starts_with("imu.txt:5: field `time`: "),
+            "{e}"
+        );
+
+        let short = IMU.replace(" -0.049\n\n", "\n\n");
+        let e = parse_imu(&short, "imu.txt").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "imu.txt:2: field `dvel_z`: missing: the record has 6 of 7 columns"
+        );
+
+        let nan = IMU.replace("0.002 -0.049 99", "NaN -0.049");
+        let (_, line, field, _) = parse_err(parse_imu(&nan, "imu.txt").unwrap_err());
+        assert_eq!((line, field.as_str()), (4, "dvel_y"));
+
+        let one = "100.0 0 0 0 0 0 0\n";
+        let (_, line, field, message) = parse_err(parse_imu(one, "imu.txt").unwrap_err());
+        assert_eq!((line, field.as_str()), (1, "time"));
+        assert!(message.contains("at least two"), "{message}");
+        assert!(parse_imu("", "imu.txt").is_err());
+
+        let missing = read_imu(Path::new("/nonexistent/imu.txt")).unwrap_err();
+        assert!(matches!(missing, IoError::Open { .. }), "{missing:?}");
+    }
+
+    const GNSS: &str =
+        "456250.000    30.4447858054   114.4718661162     21.095    0.010    0.009    0.019 \n\
+        456251.000    30.4447857891   114.4718661133     21.091    0.010    0.009    0.019 \n";
+
+    #[test]
+    fn gnss_file_reads_and_checks() {
+        let fixes = parse_gnss(GNSS, "g.txt").unwrap();
+        assert_eq!(fixes.len(), 2);
+        assert_eq!(fixes[1].time, 456251.0);
+        assert_eq!(fixes[0].position.lat, 30.4447858054f64.to_radians());
+        assert_eq!(fixes[0].position.lon, 114.4718661162f64.to_radians());
+        assert_eq!(fixes[0].position.height, 21.095);
+        assert_eq!(fixes[0].sigma_ned, [0.010, 0.009, 0.019]);
+
+        let e = parse_gnss(&GNSS.replace("0.019 \n456251", "0 \n456251"), "g.txt").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("g.txt:1: field `sigma_d_m`: must be > 0"),
+            "{e}"
+        );
+        let e = parse_gnss(&GNSS.replace("30.4447857891", "91"), "g.txt").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("g.txt:2: field `lat_deg`: latitude"),
+            "{e}"
+        );
+        let e = parse_gnss(&GNSS.replace("456251.000", "456250.000"), "g.txt").unwrap_err();
+        assert!(e.to_string().starts_with("g.txt:2: field `time`: "), "{e}");
+        let e = parse_gnss("1 2 3\n", "g.txt").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("g.txt:1: field `height_m`: missing"),
+            "{e}"
+        );
+        let e = parse_gnss(&GNSS.replace("21.091", "inf"), "g.txt").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("g.txt:2: field `height_m`: not a finite"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn nav_file_round_trips() {
+        let states: Vec<NavState> = (0..4)
+            .map(|i| {
+                let i = f64::from(i);
+                let rot = rot_nav_from_body_from_roll_pitch_heading(
+                    0.01 * i,
+                    -0.03 + 0.02 * i,
+                    -3.0 + 1.7 * i,
+                );
+                NavState {
+                    time: 456300.004412029 + 0.005 * i,
+                    position: Geodetic::from_degrees(30.44 + 1e-6 * i, 114.47, 20.9 + i),
+                    vel_in_ned: Vector3::new(0.1 * i, -0.2, 0.003),
+                    rot_nav_from_body: UnitQuaternion::from_rotation_matrix(
+                        &Rotation3::from_matrix_unchecked(rot),
+                    ),
+                }
+            })
+            .collect();
+        let dir = temp_files("kfgins-nav", &[]);
+        let path = dir.join("out.nav");
+        write_nav(&path, 2200, &states).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.lines().count(), 4);
+        assert_eq!(text.lines().next().unwrap().split_whitespace().count(), 11);
+        let back = read_nav(&path).unwrap();
+        assert_eq!(back.len(), 4);
+        for (a, b) in states.iter().zip(&back) {
+            assert_eq!(b.week, 2200);
+            assert_eq!(a.time, b.state.time);
+            assert!((a.position.lat - b.state.position.lat).abs() < 1e-15);
+            assert!((a.position.lon - b.state.position.lon).abs() < 1e-15);
+            assert_eq!(a.position.height, b.state.position.height);
+            assert_eq!(a.vel_in_ned, b.state.vel_in_ned);
+            assert!(a.rot_nav_from_body.angle_to(&b.state.rot_nav_from_body) < 1e-14);
+        }
+        // truth.nav style: week 0 written as a float, yaw beyond 180°.
+        let truth =
+            "0.000 456300.004412 30.4447873701 114.4718632047 20.899 0 0 0 0.854 -2.03 185.7\n";
+        let back = parse_nav(truth, "truth.nav").unwrap();
+        let (_, _, yaw) = roll_pitch_heading_from_rot_nav_from_body(
+            back[0]
+                .state
+                .rot_nav_from_body
+                .to_rotation_matrix()
+                .matrix(),
+        );
+        assert!((yaw.to_degrees() - (185.7 - 360.0)).abs() < 1e-9);
+
+        let e = parse_nav(&truth.replace("0.000 ", "1.5 "), "t.nav").unwrap_err();
+        assert!(e.to_string().starts_with("t.nav:1: field `week`: "), "{e}");
+        let e = parse_nav(&truth.replace(" 185.7", " yaw"), "t.nav").unwrap_err();
+        assert!(
+            e.to_string().starts_with("t.nav:1: field `yaw_deg`: "),
+            "{e}"
+        );
+        let e = parse_nav(&truth.replace(" 185.7", ""), "t.nav").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("t.nav:1: field `yaw_deg`: missing"),
+            "{e}"
+        );
+
+        let mut bad = states[0];
+        bad.vel_in_ned.y = f64::NAN;
+        let e = write_nav(&dir.join("bad.nav"), 0, &[bad]).unwrap_err();
+        assert!(e.to_string().contains("state[0].vel_e"), "{e}");
+        assert!(!dir.join("bad.nav").exists());
+    }
+
+    const CONFIG: &str = r#"# comment
+imupath: "./dataset/Leador-A15.txt"   # trailing comment
+gnsspath: './dataset/GNSS #1.txt'
+imudatarate: 200
+starttime: 456300
+endtime: -1
+initpos: [ 30.4447873701, 114.4718632047, 20.899 ]
+initvel: [ 0.0, 0.0, 0.0 ]
+initatt: [ 0.85421502, -2.03480295, 185.70235133 ]
+initposstd: [ 0.005, 0.004, 0.008 ]
+initvelstd: [ 0.003, 0.004, 0.004 ]
+initattstd: [ 0.003, 0.003, 0.023 ]
+initbgstd: [ 1, 1, 1 ]
+imunoise:
+  arw: [0.003, 0.003, 0.003]
+  vrw: [0.03, 0.03, 0.03]
+  gbstd: [0.027, 0.027, 0.027]
+  abstd: [15.0, 15.0, 15.0]
+  gsstd: [300.0, 300.0, 300.0]
+  asstd: [300.0, 300.0, 300.0]
+  corrtime: 4.0
+  extra: yes
+antlever:  [ 0.136, -0.301, -0.184 ]
+gnssoutage: true
+"#;
+
+    #[test]
+    fn config_reads_with_defaults_and_unknown_keys() {
+        let c = parse_config(CONFIG, "k.yaml").unwrap();
+        assert_eq!(c.imu_path, "./dataset/Leador-A15.txt");
+        assert_eq!(c.gnss_path, "./dataset/GNSS #1.txt");
+        assert_eq!(c.output_path, None);
+        assert_eq!(c.imu_data_columns, 7);
+        assert_eq!(c.imu_data_rate_hz, 200.0);
+        assert_eq!(c.start_time_s, 456300.0);
+        assert_eq!(c.end_time_s, None);
+        assert_eq!(
+            c.init_roll_pitch_yaw_deg,
+            [0.85421502, -2.03480295, 185.70235133]
+        );
+        assert_eq!(c.init_gyro_bias_deg_per_h, [0.0; 3]);
+        assert_eq!(c.init_gyro_bias_std_deg_per_h, Some([1.0; 3]));
+        assert_eq!(c.init_accel_bias_std_mgal, None);
+        assert_eq!(c.imu_noise.corr_time_h, 4.0);
+        assert_eq!(c.imu_noise.accel_bias_std_mgal, [15.0; 3]);
+        assert_eq!(c.antenna_lever_arm_in_body_m, [0.136, -0.301, -0.184]);
+        let unknown: Vec<_> = c
+            .unknown_keys
+            .iter()
+            .map(|k| (k.key.as_str(), k.line, k.raw.as_str()))
+            .collect();
+        assert_eq!(
+            unknown,
+            [("imunoise.extra", 22, "yes"), ("gnssoutage", 24, "true")]
+        );
+        let c = parse_config(
+            &CONFIG.replace("endtime: -1", "endtime: 457000.5"),
+            "k.yaml",
+        )
+        .unwrap();
+        assert_eq!(c.end_time_s, Some(457000.5));
+    }
+
+    #[test]
+    fn config_errors_name_line_and_field() {
+        let cases: [(&str, &str, &str); 9] = [
+            (
+                "initvel: [ 0.0, 0.0, 0.0 ]",
+                "initvel: [ 0.0, 0.0 ]",
+                "k.yaml:8: field `initvel`: expected 3 values, found 2",
+            ),
+            (
+                "  vrw: [0.03, 0.03, 0.03]",
+                "  vrw: [0.03, abc, 0.03]",
+                "k.yaml:16: field `imunoise.vrw[1]`: expected a number, found `abc`",
+            ),
+            (
+                "imudatarate: 200",
+                "imudatarate: fast",
+                "k.yaml:4: field `imudatarate`: expected a number, found `fast`",
+            ),
+            (
+                "starttime: 456300\n",
+                "",
+                "k.yaml:23: field `starttime`: missing required key",
+            ),
+            (
+                "  corrtime: 4.0\n",
+                "",
+                "k.yaml:21: field `imunoise.corrtime`: missing required key",
+            ),
+            (
+                "gnssoutage: true",
+                "gnssoutage:\n  - 1",
+                "k.yaml:25: field `- 1`: expected `key: value`",
+            ),
+            (
+                "gnssoutage: true",
+                "starttime: 1",
+                "k.yaml:24: field `starttime`: duplicate key (first on line 5)",
+            ),
+            (
+                "initposstd: [ 0.005, 0.004, 0.008 ]",
+                "initposstd: [ 0.005, 0.004,",
+                "k.yaml:10: field `initposstd`: a `[` list must close",
+            ),
+            (
+                "  arw: [0.003, 0.003, 0.003]",
+                "\tarw: [0.003, 0.003, 0.003]",
+                "k.yaml:15: field `indentation`: tabs",
+            ),
+        ];
+        for (from, to, expected) in cases {
+            assert!(CONFIG.contains(from), "{from}");
+            let e = parse_config(&CONFIG.replacen(from, to, 1), "k.yaml").unwrap_err();
+            assert!(
+                e.to_string().starts_with(expected),
+                "{e}\n  expected: {expected}"
+            );
+        }
+        let e =
+            parse_config(&CONFIG.replace("imunoise:\n", "imunoise: 3\n"), "k.yaml").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("k.yaml:15: field `arw`: indented key without a parent"),
+            "{e}"
+        );
+        let e = parse_config(&CONFIG.replace("  extra: yes", "  extra:"), "k.yaml").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("k.yaml:22: field `imunoise.extra`: nesting deeper"),
+            "{e}"
+        );
+        let e = parse_config(
+            &CONFIG.replace("\"./dataset/Leador-A15.txt\"", "\"./dataset"),
+            "k.yaml",
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("k.yaml:2: field `imupath`: unterminated"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn real_kf_gins_gnss_file() {
+        let Some(path) = shared_file("kf-gins/GNSS-RTK.txt") else {
+            return;
+        };
+        let fixes = read_gnss(&path).unwrap();
+        assert_eq!(fixes.len(), 3413);
+        assert_eq!(fixes[0].time, 456250.0);
+        assert_eq!(fixes[3412].time, 459662.0);
+        assert!(fixes.windows(2).all(|w| w[1].time - w[0].time == 1.0));
+        let mut sigma_n: Vec<f64> = fixes.iter().map(|f| f.sigma_ned[0]).collect();
+        sigma_n.sort_by(f64::total_cmp);
+        assert_eq!(sigma_n[sigma_n.len() / 2], 0.010);
+        assert!((fixes[0].position.lat.to_degrees() - 30.4447858054).abs() < 1e-12);
+    }
+
+    #[test]
+    fn real_kf_gins_config() {
+        let Some(path) = shared_file("kf-gins/kf-gins.yaml") else {
+            return;
+        };
+        let c = read_config(&path).unwrap();
+        assert_eq!(c.imu_path, "./dataset/Leador-A15.txt");
+        assert_eq!(c.gnss_path, "./dataset/GNSS-RTK.txt");
+        assert_eq!(c.output_path.as_deref(), Some("./dataset"));
+        assert_eq!(c.imu_data_columns, 7);
+        assert_eq!(c.imu_data_rate_hz, 200.0);
+        assert_eq!(c.start_time_s, 456300.0);
+        assert_eq!(c.end_time_s, None);
+        assert_eq!(
+            c.init_lat_lon_deg_height_m,
+            [30.4447873701, 114.4718632047, 20.899]
+        );
+        assert_eq!(
+            c.init_roll_pitch_yaw_deg,
+            [0.85421502, -2.03480295, 185.70235133]
+        );
+        assert_eq!(c.init_att_std_roll_pitch_yaw_deg, [0.003, 0.003, 0.023]);
+        assert_eq!(c.init_gyro_bias_std_deg_per_h, None);
+        assert_eq!(c.imu_noise.arw_deg_per_sqrt_h, [0.003; 3]);
+        assert_eq!(c.imu_noise.vrw_m_per_s_per_sqrt_h, [0.03; 3]);
+        assert_eq!(c.imu_noise.gyro_bias_std_deg_per_h, [0.027; 3]);
+        assert_eq!(c.imu_noise.accel_bias_std_mgal, [15.0; 3]);
+        assert_eq!(c.imu_noise.gyro_scale_std_ppm, [300.0; 3]);
+        assert_eq!(c.imu_noise.corr_time_h, 4.0);
+        assert_eq!(c.antenna_lever_arm_in_body_m, [0.136, -0.301, -0.184]);
+        assert!(c.unknown_keys.is_empty(), "{:?}", c.unknown_keys);
+    }
+}
