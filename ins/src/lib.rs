@@ -13,9 +13,11 @@
 //! * [`mechanization`] — strapdown mechanization on increments in NED and its inverse;
 //! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
-//! * [`sampling`] — `NavSample` at any time (e.g. camera exposures).
+//! * [`sampling`] — `NavSample` at any time (e.g. camera exposures);
+//! * [`kalman`] — the generic prediction and (χ²-gated, Joseph-form) update.
 //!
-//! Still to come (issue 4): the error-state Kalman filter, RTS smoother, IMU/GNSS error models.
+//! Still to come (issue 4): the AIMS error-state model on top of [`kalman`], the RTS smoother,
+//! IMU/GNSS error models.
 //!
 //! ## Conventions
 //!
@@ -26,6 +28,7 @@
 pub mod alignment;
 pub mod euler;
 pub mod geodesy;
+pub mod kalman;
 pub mod mechanization;
 pub mod rotation;
 pub mod sampling;

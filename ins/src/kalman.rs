@@ -1,0 +1,171 @@
+//! The generic Kalman filter steps of the error-state filter (as KF-GINS: one prediction, one
+//! update for every measurement type), with χ² gating.
+//!
+//! ```text
+//! predict:  x⁻ = Φ x,   P⁻ = Φ P Φᵀ + Q
+//! update:   S = H P Hᵀ + R,  K = P Hᵀ S⁻¹,  x⁺ = x + K (z − H x),
+//!           P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ          (Joseph form, stays symmetric PSD)
+//! gate:     the innovation's squared Mahalanobis distance ν = (z − Hx)ᵀ S⁻¹ (z − Hx) is χ²
+//!           distributed with dim(z) degrees of freedom; above the gate the update is refused.
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+
+/// What an update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateOutcome {
+    /// `νᵀ S⁻¹ ν`.
+    pub mahalanobis2: f64,
+    /// False when the gate refused the measurement (state and covariance unchanged).
+    pub accepted: bool,
+}
+
+/// Why a filter step could not be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KalmanError {
+    #[error("dimension mismatch: {0}")]
+    Dimension(String),
+    #[error("the innovation covariance is singular")]
+    SingularInnovation,
+}
+
+/// State and covariance of a (error-state) Kalman filter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KalmanFilter {
+    pub x: DVector<f64>,
+    pub p: DMatrix<f64>,
+}
+
+/// The 0.999 quantile of χ² with k = 1…6 degrees of freedom (a gate that refuses one good
+/// measurement in a thousand).
+pub const CHI2_999: [f64; 6] = [10.828, 13.816, 16.266, 18.467, 20.515, 22.458];
+
+impl KalmanFilter {
+    pub fn new(x: DVector<f64>, p: DMatrix<f64>) -> Result<Self, KalmanError> {
+        if p.nrows() != x.len() || p.ncols() != x.len() {
+            return Err(KalmanError::Dimension(format!(
+                "state {} but covariance {}×{}",
+                x.len(),
+                p.nrows(),
+                p.ncols()
+            )));
+        }
+        Ok(Self { x, p })
+    }
+
+    /// `x ← Φx`, `P ← ΦPΦᵀ + Q`.
+    pub fn predict(&mut self, phi: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<(), KalmanError> {
+        let n = self.x.len();
+        if phi.shape() != (n, n) || q.shape() != (n, n) {
+            return Err(KalmanError::Dimension(format!(
+                "Φ {:?} and Q {:?} for a state of {n}",
+                phi.shape(),
+                q.shape()
+            )));
+        }
+        self.x = phi * &self.x;
+        self.p = phi * &self.p * phi.transpose() + q;
+        self.p = (&self.p + self.p.transpose()) * 0.5;
+        Ok(())
+    }
+
+    /// The update with measurement `z = Hx + v`, `v ~ N(0, R)`; refused (and reported) when
+    /// `νᵀS⁻¹ν > gate` (`f64::INFINITY` disables the gate).
+    pub fn update(
+        &mut self,
+        z: &DVector<f64>,
+        h: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        gate: f64,
+    ) -> Result<UpdateOutcome, KalmanError> {
+        let (m, n) = (z.len(), self.x.len());
+        if h.shape() != (m, n) || r.shape() != (m, m) {
+            return Err(KalmanError::Dimension(format!(
+                "z {m}, H {:?}, R {:?} for a state of {n}",
+                h.shape(),
+                r.shape()
+            )));
+        }
+        let innovation = z - h * &self.x;
+        let s = h * &self.p * h.transpose() + r;
+        let s_inv = s
+            .clone()
+            .cholesky()
+            .ok_or(KalmanError::SingularInnovation)?
+            .inverse();
+        let mahalanobis2 = (innovation.transpose() * &s_inv * &innovation)[(0, 0)];
+        if mahalanobis2 > gate {
+            return Ok(UpdateOutcome {
+                mahalanobis2,
+                accepted: false,
+            });
+        }
+        let k = &self.p * h.transpose() * s_inv;
+        self.x += &k * innovation;
+        let i_kh = DMatrix::identity(n, n) - &k * h;
+        self.p = &i_kh * &self.p * i_kh.transpose() + &k * r * k.transpose();
+        self.p = (&self.p + self.p.transpose()) * 0.5;
+        Ok(UpdateOutcome {
+            mahalanobis2,
+            accepted: true,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A constant-velocity track observed in position: the filter's covariance matches the
+    /// closed-form least-squares one, and an outlier is refused by the gate.
+    #[test]
+    fn constant_velocity_track() {
+        let dt = 1.0;
+        let phi = DMatrix::from_row_slice(2, 2, &[1.0, dt, 0.0, 1.0]);
+        let q = DMatrix::zeros(2, 2);
+        let h = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+        let r = DMatrix::from_element(1, 1, 0.01);
+        let mut kf = KalmanFilter::new(DVector::zeros(2), DMatrix::identity(2, 2) * 1e6).unwrap();
+        // Truth x(t) = 2 + 0.5 t, observed with ±0.1 alternating errors.
+        for k in 0..20 {
+            if k > 0 {
+                kf.predict(&phi, &q).unwrap();
+            }
+            let t = k as f64;
+            let z = DVector::from_element(1, 2.0 + 0.5 * t + if k % 2 == 0 { 0.1 } else { -0.1 });
+            let out = kf.update(&z, &h, &r, CHI2_999[0]).unwrap();
+            assert!(out.accepted, "epoch {k}: {out:?}");
+        }
+        // Least squares for (x0, v) with x(t) = x0 + v t, then propagated to t = 19: the velocity
+        // variance is σ² / Σ(t − t̄)².
+        let n = 20.0;
+        let tbar = 9.5;
+        let stt: f64 = (0..20).map(|t| (t as f64 - tbar).powi(2)).sum();
+        let var_v = 0.01 / stt;
+        assert!(
+            (kf.p[(1, 1)] - var_v).abs() < 1e-6 * var_v,
+            "{} vs {var_v}",
+            kf.p[(1, 1)]
+        );
+        let var_x = 0.01 * (1.0 / n + (19.0 - tbar).powi(2) / stt);
+        assert!((kf.p[(0, 0)] - var_x).abs() < 1e-6 * var_x);
+        assert!((kf.x[1] - 0.5).abs() < 0.02, "velocity {}", kf.x[1]);
+        // An outlier of 1 m (10 σ) is refused; the state does not move.
+        kf.predict(&phi, &q).unwrap();
+        let before = kf.clone();
+        let out = kf
+            .update(
+                &DVector::from_element(1, 2.0 + 0.5 * 20.0 + 1.0),
+                &h,
+                &r,
+                CHI2_999[0],
+            )
+            .unwrap();
+        assert!(!out.accepted && out.mahalanobis2 > 50.0, "{out:?}");
+        assert_eq!(kf, before);
+        assert!(
+            kf.update(&DVector::zeros(2), &h, &r, 1.0).is_err(),
+            "dimension check"
+        );
+    }
+}
