@@ -112,6 +112,43 @@ impl KalmanFilter {
     }
 }
 
+/// One epoch of a forward pass kept for the smoother: the predicted and the updated state
+/// and covariance, and the transition `Φ` from the previous epoch to this one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForwardEpoch {
+    pub predicted: KalmanFilter,
+    pub updated: KalmanFilter,
+    pub transition: DMatrix<f64>,
+}
+
+/// The fixed-interval Rauch–Tung–Striebel smoother over a forward pass:
+/// `G_k = P_k⁺ Φ_{k+1}ᵀ (P_{k+1}⁻)⁻¹`, `x_k^s = x_k⁺ + G_k (x_{k+1}^s − x_{k+1}⁻)`,
+/// `P_k^s = P_k⁺ + G_k (P_{k+1}^s − P_{k+1}⁻) G_kᵀ`. Returns the smoothed states, first to last.
+pub fn rts_smooth(forward: &[ForwardEpoch]) -> Result<Vec<KalmanFilter>, KalmanError> {
+    let Some(last) = forward.last() else {
+        return Ok(Vec::new());
+    };
+    let mut smoothed = vec![last.updated.clone()];
+    for k in (0..forward.len() - 1).rev() {
+        let (cur, next) = (&forward[k], &forward[k + 1]);
+        let next_s = smoothed.last().expect("non-empty");
+        let p_pred_inv = next
+            .predicted
+            .p
+            .clone()
+            .cholesky()
+            .ok_or(KalmanError::SingularInnovation)?
+            .inverse();
+        let gain = &cur.updated.p * next.transition.transpose() * p_pred_inv;
+        let x = &cur.updated.x + &gain * (&next_s.x - &next.predicted.x);
+        let mut p = &cur.updated.p + &gain * (&next_s.p - &next.predicted.p) * gain.transpose();
+        p = (&p + p.transpose()) * 0.5;
+        smoothed.push(KalmanFilter { x, p });
+    }
+    smoothed.reverse();
+    Ok(smoothed)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,6 +203,52 @@ mod tests {
         assert!(
             kf.update(&DVector::zeros(2), &h, &r, 1.0).is_err(),
             "dimension check"
+        );
+    }
+
+    /// Smoothing a constant-velocity track gives the batch least-squares covariance at every
+    /// epoch: `Var(x(t)) = σ² (1/n + (t − t̄)²/Σ(t − t̄)²)`.
+    #[test]
+    fn rts_smoother_equals_batch_least_squares() {
+        let phi = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]);
+        let q = DMatrix::zeros(2, 2);
+        let h = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+        let r = DMatrix::from_element(1, 1, 0.01);
+        let mut kf = KalmanFilter::new(DVector::zeros(2), DMatrix::identity(2, 2) * 1e4).unwrap();
+        let mut forward = Vec::new();
+        for k in 0..20 {
+            if k > 0 {
+                kf.predict(&phi, &q).unwrap();
+            }
+            let predicted = kf.clone();
+            let z = DVector::from_element(
+                1,
+                2.0 + 0.5 * k as f64 + if k % 3 == 0 { 0.1 } else { -0.05 },
+            );
+            kf.update(&z, &h, &r, f64::INFINITY).unwrap();
+            forward.push(ForwardEpoch {
+                predicted,
+                updated: kf.clone(),
+                transition: phi.clone(),
+            });
+        }
+        let smoothed = rts_smooth(&forward).unwrap();
+        let stt: f64 = (0..20).map(|t| (t as f64 - 9.5).powi(2)).sum();
+        for (k, s) in smoothed.iter().enumerate() {
+            let want = 0.01 * (1.0 / 20.0 + (k as f64 - 9.5).powi(2) / stt);
+            assert!(
+                (s.p[(0, 0)] - want).abs() < 1e-6 * want,
+                "epoch {k}: {} vs {want}",
+                s.p[(0, 0)]
+            );
+            assert!(
+                (s.x[1] - smoothed[0].x[1]).abs() < 1e-9,
+                "one velocity for the whole track"
+            );
+        }
+        assert!(
+            smoothed[0].p[(0, 0)] < forward[0].updated.p[(0, 0)] * 0.2,
+            "the smoother helps"
         );
     }
 }

@@ -14,10 +14,10 @@
 //! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
 //! * [`sampling`] — `NavSample` at any time (e.g. camera exposures);
-//! * [`kalman`] — the generic prediction and (χ²-gated, Joseph-form) update.
+//! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother.
 //!
-//! Still to come (issue 4): the AIMS error-state model on top of [`kalman`], the RTS smoother,
-//! IMU/GNSS error models.
+//! Still to come (issue 4): the AIMS error-state model on top of [`kalman`], IMU/GNSS error
+//! models, the `orient ins` / `orient simulate` commands.
 //!
 //! ## Conventions
 //!
