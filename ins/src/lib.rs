@@ -14,10 +14,11 @@
 //! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
 //! * [`sampling`] — `NavSample` at any time (e.g. camera exposures);
-//! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother.
+//! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother;
+//! * [`sensors`] — IMU errors by grade and GNSS fixes for simulation (seeded).
 //!
-//! Still to come (issue 4): the AIMS error-state model on top of [`kalman`], IMU/GNSS error
-//! models, the `orient ins` / `orient simulate` commands.
+//! Still to come (issue 4): the AIMS error-state model on top of [`kalman`], the
+//! `orient ins` / `orient simulate` commands.
 //!
 //! ## Conventions
 //!
@@ -32,6 +33,7 @@ pub mod kalman;
 pub mod mechanization;
 pub mod rotation;
 pub mod sampling;
+pub mod sensors;
 pub mod tmerc;
 pub mod trajectory;
 

@@ -39,16 +39,8 @@ use crate::text::{
 };
 use crate::IoError;
 
-/// One GNSS position fix of a KF-GINS GNSS file.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GnssFix {
-    /// GPS seconds of week (s).
-    pub time: f64,
-    /// Antenna position (rad, rad, m ellipsoidal).
-    pub position: Geodetic,
-    /// Standard deviations north, east, down (m).
-    pub sigma_ned: [f64; 3],
-}
+/// One GNSS position fix (the navigation core's type).
+pub use orient_ins::sensors::GnssFix;
 
 /// One record of a KF-GINS navigation result file.
 #[derive(Debug, Clone, Copy, PartialEq)]
