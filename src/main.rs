@@ -12,6 +12,7 @@ use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
 
 mod adjust;
+mod simulate;
 
 #[derive(Parser)]
 #[command(
@@ -57,6 +58,26 @@ enum Command {
         /// Also write the text report to this file.
         #[arg(long, value_name = "FILE")]
         report: Option<PathBuf>,
+    },
+    /// Simulate an airborne IMU + GNSS data set with its truth, in the KF-GINS text formats:
+    /// `imu.txt` (increments with the errors of the IMU grade), `gnss.txt` (1 Hz antenna fixes,
+    /// σ 2 cm, lever arm), `truth.nav` (the true trajectory at the IMU rate).
+    Simulate {
+        /// Output folder (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        /// Flight length in minutes (lines, turns, climbs).
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// IMU grade.
+        #[arg(long, default_value = "navigation", value_parser = ["navigation", "tactical", "mems"])]
+        grade: String,
+        /// IMU rate (Hz).
+        #[arg(long, default_value_t = 200.0)]
+        rate: f64,
+        /// Seed of the sensor errors.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// Solve a BAL ("Bundle Adjustment in the Large") problem with the Snavely camera model.
     Bal {
@@ -170,6 +191,13 @@ fn run(cli: Cli) -> Result<()> {
             },
             start,
         )?,
+        Command::Simulate {
+            out,
+            minutes,
+            grade,
+            rate,
+            seed,
+        } => simulate::run(&out, minutes, &grade, rate, seed)?,
         Command::Bal {
             file,
             solver,

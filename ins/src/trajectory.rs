@@ -62,6 +62,39 @@ fn smoothstep(u: f64) -> (f64, f64) {
 }
 
 impl Plan {
+    /// An airborne block: a minute of straight flight, then repeated 180° turns (±3 °/s),
+    /// climbs (+3 or −1.5 m/s) and straight lines at 70–75 m/s, for at least `minutes`.
+    pub fn airborne_block(start: Geodetic, heading: f64, minutes: f64) -> Plan {
+        let straight = |duration, speed, vertical_speed| Segment {
+            duration,
+            speed,
+            heading_rate: 0.0,
+            vertical_speed,
+        };
+        let mut segments = vec![straight(60.0, 70.0, 0.0)];
+        let (mut t, mut k) = (60.0, 0);
+        while t < minutes * 60.0 {
+            let turn = 3f64.to_radians() * if k % 2 == 0 { 1.0 } else { -1.0 };
+            segments.push(Segment {
+                duration: 60.0,
+                speed: 70.0,
+                heading_rate: turn,
+                vertical_speed: 0.0,
+            });
+            segments.push(straight(120.0, 75.0, if k % 3 == 0 { 3.0 } else { -1.5 }));
+            segments.push(straight(120.0, 70.0, 0.0));
+            t += 300.0;
+            k += 1;
+        }
+        Plan {
+            start,
+            heading,
+            segments,
+            transition: 10.0,
+            coordinated_turns: true,
+        }
+    }
+
     /// Total duration (s).
     pub fn duration(&self) -> f64 {
         self.segments.iter().map(|s| s.duration).sum()
@@ -301,49 +334,7 @@ mod tests {
     use crate::mechanization::mechanize;
 
     fn airborne_plan(minutes: f64) -> Plan {
-        // Lines, 180° turns and climbs, repeated.
-        let mut segments = vec![Segment {
-            duration: 60.0,
-            speed: 70.0,
-            heading_rate: 0.0,
-            vertical_speed: 0.0,
-        }];
-        let mut t = 60.0;
-        let mut k = 0;
-        while t < minutes * 60.0 {
-            let turn = if k % 2 == 0 {
-                3f64.to_radians()
-            } else {
-                -3f64.to_radians()
-            };
-            segments.push(Segment {
-                duration: 60.0,
-                speed: 70.0,
-                heading_rate: turn,
-                vertical_speed: 0.0,
-            });
-            segments.push(Segment {
-                duration: 120.0,
-                speed: 75.0,
-                heading_rate: 0.0,
-                vertical_speed: if k % 3 == 0 { 3.0 } else { -1.5 },
-            });
-            segments.push(Segment {
-                duration: 120.0,
-                speed: 70.0,
-                heading_rate: 0.0,
-                vertical_speed: 0.0,
-            });
-            t += 300.0;
-            k += 1;
-        }
-        Plan {
-            start: Geodetic::from_degrees(40.0, -83.0, 300.0),
-            heading: 0.3,
-            segments,
-            transition: 10.0,
-            coordinated_turns: true,
-        }
+        Plan::airborne_block(Geodetic::from_degrees(40.0, -83.0, 300.0), 0.3, minutes)
     }
 
     /// Free-inertial integration of the increments: max horizontal and vertical position error

@@ -210,6 +210,72 @@ const NAV_COLUMNS: [&str; 11] = [
     "yaw_deg",
 ];
 
+/// Writes rows of finite numbers, one line each with 17 significant digits (atomically); a
+/// non-finite value is refused naming `row[i].column`.
+fn write_table(
+    path: &Path,
+    columns: &[&str],
+    rows: impl Iterator<Item = Vec<f64>>,
+) -> Result<(), IoError> {
+    let file = name(path);
+    let mut text = String::new();
+    for (i, values) in rows.enumerate() {
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(IoError::Invalid {
+                file,
+                field: format!("row[{i}].{}", columns.get(k).unwrap_or(&"?")),
+                message: format!("not a finite number: {}", values[k]),
+            });
+        }
+        for (k, v) in values.iter().enumerate() {
+            if k > 0 {
+                text.push(' ');
+            }
+            let _ = write!(text, "{v:.16e}");
+        }
+        text.push('\n');
+    }
+    crate::write_atomically(path, text.as_bytes())
+}
+
+/// Writes a KF-GINS IMU file: `sow Δθx Δθy Δθz (rad) Δvx Δvy Δvz (m/s)` per increment.
+pub fn write_imu(path: &Path, increments: &[ImuIncrement]) -> Result<(), IoError> {
+    let columns = [
+        "sow", "dtheta_x", "dtheta_y", "dtheta_z", "dvel_x", "dvel_y", "dvel_z",
+    ];
+    write_table(
+        path,
+        &columns,
+        increments.iter().map(|i| {
+            vec![
+                i.time, i.dtheta.x, i.dtheta.y, i.dtheta.z, i.dvel.x, i.dvel.y, i.dvel.z,
+            ]
+        }),
+    )
+}
+
+/// Writes a KF-GINS GNSS file: `sow lat lon (deg) h (m) σN σE σD (m)` per fix.
+pub fn write_gnss(path: &Path, fixes: &[GnssFix]) -> Result<(), IoError> {
+    let columns = [
+        "sow", "lat_deg", "lon_deg", "height", "sigma_n", "sigma_e", "sigma_d",
+    ];
+    write_table(
+        path,
+        &columns,
+        fixes.iter().map(|f| {
+            vec![
+                f.time,
+                f.position.lat.to_degrees(),
+                f.position.lon.to_degrees(),
+                f.position.height,
+                f.sigma_ned[0],
+                f.sigma_ned[1],
+                f.sigma_ned[2],
+            ]
+        }),
+    )
+}
+
 /// Writes a KF-GINS navigation result file (atomically), one line per state, values with 17
 /// significant digits. `week` is written in the first column of every line.
 pub fn write_nav(path: &Path, week: u32, states: &[NavState]) -> Result<(), IoError> {
@@ -1165,5 +1231,47 @@ gnssoutage: true
         assert_eq!(c.imu_noise.corr_time_h, 4.0);
         assert_eq!(c.antenna_lever_arm_in_body_m, [0.136, -0.301, -0.184]);
         assert!(c.unknown_keys.is_empty(), "{:?}", c.unknown_keys);
+    }
+
+    #[test]
+    fn imu_and_gnss_writers_round_trip() {
+        let dir = std::env::temp_dir().join(format!("orient-kfgins-write-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let incs: Vec<ImuIncrement> = (1..5)
+            .map(|k| ImuIncrement {
+                time: 100.0 + k as f64 * 0.005,
+                dt: 0.005,
+                dtheta: nalgebra::Vector3::new(1e-5 * k as f64, -2e-6, 3e-7),
+                dvel: nalgebra::Vector3::new(0.01, -0.02, -0.049),
+            })
+            .collect();
+        write_imu(&dir.join("imu.txt"), &incs).unwrap();
+        let back = read_imu(&dir.join("imu.txt")).unwrap();
+        for (a, b) in incs.iter().zip(&back) {
+            assert_eq!((a.time, a.dtheta, a.dvel), (b.time, b.dtheta, b.dvel));
+        }
+        let fixes = vec![
+            GnssFix {
+                time: 100.0,
+                position: Geodetic::from_degrees(30.5, 114.2, 21.0),
+                sigma_ned: [0.02, 0.02, 0.03],
+            },
+            GnssFix {
+                time: 101.0,
+                position: Geodetic::from_degrees(30.5001, 114.2, 21.5),
+                sigma_ned: [0.02, 0.02, 0.03],
+            },
+        ];
+        write_gnss(&dir.join("gnss.txt"), &fixes).unwrap();
+        let back = read_gnss(&dir.join("gnss.txt")).unwrap();
+        assert!((back[1].position.lat - fixes[1].position.lat).abs() < 1e-15);
+        let mut bad = incs.clone();
+        bad[2].dvel.y = f64::NAN;
+        let err = write_imu(&dir.join("bad.txt"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("row[2].dvel_y"), "{err}");
+        assert!(!dir.join("bad.txt").exists(), "nothing half-written");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,0 +1,47 @@
+//! `orient simulate`: plan → truth → IMU increments with sensor errors → GNSS fixes → files.
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use nalgebra::Vector3;
+use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssSpec, ImuGrade};
+use orient_ins::trajectory::{simulate_consistent, Plan};
+use orient_ins::{Ellipsoid, Geodetic};
+
+pub fn run(out: &Path, minutes: f64, grade: &str, rate: f64, seed: u64) -> Result<()> {
+    if !(minutes > 0.0 && minutes <= 24.0 * 60.0) {
+        bail!("--minutes must lie in (0, 1440], got {minutes}");
+    }
+    if !(1.0..=2000.0).contains(&rate) {
+        bail!("--rate must lie in [1, 2000] Hz, got {rate}");
+    }
+    let imu_grade = match grade {
+        "navigation" => ImuGrade::NAVIGATION,
+        "tactical" => ImuGrade::TACTICAL,
+        _ => ImuGrade::MEMS,
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let e = Ellipsoid::WGS84;
+    let plan = Plan::airborne_block(Geodetic::from_degrees(40.0, -83.0, 300.0), 0.3, minutes);
+    let sim = simulate_consistent(&e, &plan, rate);
+    let (imu, _) = corrupt_imu(&sim.increments, &imu_grade, seed);
+    let spec = GnssSpec {
+        interval: 1.0,
+        sigma_ned: [0.02, 0.02, 0.03],
+        lever_arm_in_body: Vector3::new(0.136, -0.301, -0.184),
+        outages: Vec::new(),
+    };
+    let gnss = simulate_gnss(&e, &sim.states, &spec, seed.wrapping_add(1));
+    orient_io::kfgins::write_imu(&out.join("imu.txt"), &imu[1..])?;
+    orient_io::kfgins::write_gnss(&out.join("gnss.txt"), &gnss)?;
+    orient_io::kfgins::write_nav(&out.join("truth.nav"), 0, &sim.states)?;
+    println!(
+        "simulated {:.0} s of airborne motion at {rate} Hz ({grade} IMU, seed {seed}): {} IMU \
+         increments, {} GNSS fixes (σ 2/2/3 cm, lever arm 0.136/−0.301/−0.184 m) → {}",
+        plan.duration(),
+        imu.len() - 1,
+        gnss.len(),
+        out.display()
+    );
+    Ok(())
+}
