@@ -405,10 +405,9 @@ fn orient_testranges_like_scene() -> orient_ba::models::bal::BalProblem {
     for i in 0..6 {
         let a = i as f64 * 0.4;
         let centre = Vector3::new(6.0 * a.cos(), 6.0 * a.sin(), 0.5);
-        let z = centre.normalize();
-        let x = Vector3::z().cross(&z).normalize();
-        let y = z.cross(&x);
-        let r = nalgebra::Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+        let r =
+            orient_ins::rot_cam_from_map_looking_at(&centre, &Vector3::zeros(), &Vector3::z(), 0.0)
+                .unwrap();
         let phi = orient_ins::log_so3(&r);
         let t = -r * centre;
         bal.cameras

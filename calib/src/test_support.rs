@@ -1,22 +1,20 @@
 //! Synthetic geometry for the unit tests: look-at poses, seeded noise.
 
 use nalgebra::{Matrix3, Point3, Vector3};
-use orient_ins::exp_so3;
+use orient_ins::rot_cam_from_map_looking_at;
 
 use crate::CameraPose;
 
 /// A camera at `centre` whose axis (−z) points at `target`, rolled by `roll` (rad) about it.
 pub fn look_at(centre: Point3<f64>, target: Point3<f64>, roll: f64) -> CameraPose {
     let z = (centre - target).normalize(); // towards the viewer
-    let helper = if z.z.abs() < 0.9 {
+    let up = if z.z.abs() < 0.9 {
         Vector3::z()
     } else {
         Vector3::y()
     };
-    let x = helper.cross(&z).normalize();
-    let y = z.cross(&x);
-    let base = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
-    let rot = exp_so3(&Vector3::new(0.0, 0.0, roll)) * base;
+    let rot = rot_cam_from_map_looking_at(&centre.coords, &target.coords, &up, roll)
+        .expect("test poses are not on their target");
     CameraPose::new(rot, centre)
 }
 

@@ -128,6 +128,28 @@ impl Ellipsoid {
                 + 3.0 * height * height / (a * a))
     }
 
+    /// The geodetic rate `(φ̇, λ̇, ḣ) = (v_N/(M+h), v_E/((N+h) cos φ), −v_D)` of a NED velocity.
+    pub fn geodetic_rate(&self, pos: &Geodetic, vel_in_ned: &Vector3<f64>) -> Vector3<f64> {
+        let rm = self.meridian_radius(pos.lat) + pos.height;
+        let rn = self.prime_vertical_radius(pos.lat) + pos.height;
+        Vector3::new(
+            vel_in_ned.x / rm,
+            vel_in_ned.y / (rn * pos.lat.cos()),
+            -vel_in_ned.z,
+        )
+    }
+
+    /// The NED velocity of a geodetic rate (the inverse of [`Ellipsoid::geodetic_rate`]).
+    pub fn ned_velocity(&self, pos: &Geodetic, geodetic_rate: &Vector3<f64>) -> Vector3<f64> {
+        let rm = self.meridian_radius(pos.lat) + pos.height;
+        let rn = self.prime_vertical_radius(pos.lat) + pos.height;
+        Vector3::new(
+            geodetic_rate.x * rm,
+            geodetic_rate.y * rn * pos.lat.cos(),
+            -geodetic_rate.z,
+        )
+    }
+
     /// Earth rate in the NED frame at latitude φ: `ω_ie^n = ω (cos φ, 0, −sin φ)`.
     pub fn earth_rate_in_ned(&self, lat: f64) -> Vector3<f64> {
         Vector3::new(self.omega * lat.cos(), 0.0, -self.omega * lat.sin())
@@ -160,6 +182,15 @@ pub struct Geodetic {
 }
 
 impl Geodetic {
+    /// `self + rate · dt` for a geodetic rate `(φ̇, λ̇, ḣ)`.
+    pub fn moved(&self, rate: &Vector3<f64>, dt: f64) -> Self {
+        Self {
+            lat: self.lat + rate.x * dt,
+            lon: self.lon + rate.y * dt,
+            height: self.height + rate.z * dt,
+        }
+    }
+
     /// From degrees and metres.
     pub fn from_degrees(lat_deg: f64, lon_deg: f64, height: f64) -> Self {
         Self {

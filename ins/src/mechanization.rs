@@ -66,13 +66,7 @@ fn earth_terms(
 
 /// The position after moving with NED velocity `vel` for `dt` from `pos` (rectangular rule).
 fn advance(ellipsoid: &Ellipsoid, pos: &Geodetic, vel: &Vector3<f64>, dt: f64) -> Geodetic {
-    let rm = ellipsoid.meridian_radius(pos.lat) + pos.height;
-    let rn = ellipsoid.prime_vertical_radius(pos.lat) + pos.height;
-    Geodetic {
-        lat: pos.lat + vel.x / rm * dt,
-        lon: pos.lon + vel.y / (rn * pos.lat.cos()) * dt,
-        height: pos.height - vel.z * dt,
-    }
+    pos.moved(&ellipsoid.geodetic_rate(pos, vel), dt)
 }
 
 /// The specific-force velocity increment in NED (before gravity and Coriolis).
@@ -100,13 +94,7 @@ pub fn position_update(
 ) -> (Geodetic, UnitQuaternion<f64>) {
     let vel_avg = 0.5 * (vel_start + vel_end);
     let half = advance(ellipsoid, pos, &vel_avg, 0.5 * dt);
-    let rm = ellipsoid.meridian_radius(half.lat) + half.height;
-    let rn = ellipsoid.prime_vertical_radius(half.lat) + half.height;
-    let position = Geodetic {
-        lat: pos.lat + vel_avg.x / rm * dt,
-        lon: pos.lon + vel_avg.y / (rn * half.lat.cos()) * dt,
-        height: pos.height - vel_avg.z * dt,
-    };
+    let position = pos.moved(&ellipsoid.geodetic_rate(&half, &vel_avg), dt);
     let (wie, wen, _) = earth_terms(ellipsoid, &half, &vel_avg);
     (
         position,

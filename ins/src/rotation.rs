@@ -139,6 +139,23 @@ pub fn quaternion_rotate_jacobian(q: &[f64; 4], v: &Vector3<f64>) -> nalgebra::M
     j
 }
 
+/// `rot_cam_from_map` of a camera at `centre` looking at `target` in the photogrammetric cam
+/// frame (the camera looks along −z, so cam z points from the target to the camera), with cam x
+/// perpendicular to `up`, then rolled by `roll` (rad) about the viewing axis. `None` when the
+/// viewing direction is parallel to `up` or the camera sits on the target.
+pub fn rot_cam_from_map_looking_at(
+    centre: &Vector3<f64>,
+    target: &Vector3<f64>,
+    up: &Vector3<f64>,
+    roll: f64,
+) -> Option<Matrix3<f64>> {
+    let z = (centre - target).try_normalize(1e-12)?;
+    let x = up.cross(&z).try_normalize(1e-12)?;
+    let y = z.cross(&x);
+    let base = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+    Some(exp_so3(&Vector3::new(0.0, 0.0, roll)) * base)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -237,5 +254,15 @@ mod tests {
             let numeric = (quaternion_rotate(&a, &v) - quaternion_rotate(&b, &v)) / (2.0 * h);
             assert!((numeric - j.column(k)).norm() < 1e-8, "column {k}");
         }
+    }
+
+    #[test]
+    fn looking_at_puts_the_target_on_the_optical_axis() {
+        let (c, t) = (Vector3::new(3.0, -2.0, 5.0), Vector3::new(0.5, 1.0, 0.0));
+        let r = rot_cam_from_map_looking_at(&c, &t, &Vector3::z(), 0.4).unwrap();
+        let p = r * (t - c);
+        assert!(p.x.abs() < 1e-12 && p.y.abs() < 1e-12 && p.z < 0.0, "{p}");
+        assert!((r.determinant() - 1.0).abs() < 1e-12);
+        assert!(rot_cam_from_map_looking_at(&c, &c, &Vector3::z(), 0.0).is_none());
     }
 }

@@ -52,12 +52,6 @@ pub struct Trajectory {
     pub max_gap: f64,
 }
 
-fn geodetic_rate(e: &Ellipsoid, p: &Geodetic, v: &Vector3<f64>) -> Vector3<f64> {
-    let rm = e.meridian_radius(p.lat) + p.height;
-    let rn = e.prime_vertical_radius(p.lat) + p.height;
-    Vector3::new(v.x / rm, v.y / (rn * p.lat.cos()), -v.z)
-}
-
 /// Cubic Hermite basis values and derivatives (with respect to τ) at τ.
 fn hermite(tau: f64) -> ([f64; 4], [f64; 4]) {
     let (t2, t3) = (tau * tau, tau * tau * tau);
@@ -139,8 +133,8 @@ impl Trajectory {
             Vector3::new(b.position.lat, b.position.lon, b.position.height),
         );
         let (ra, rb) = (
-            geodetic_rate(e, &a.position, &a.vel_in_ned) * h,
-            geodetic_rate(e, &b.position, &b.vel_in_ned) * h,
+            e.geodetic_rate(&a.position, &a.vel_in_ned) * h,
+            e.geodetic_rate(&b.position, &b.vel_in_ned) * h,
         );
         let p = pa * w[0] + ra * w[1] + pb * w[2] + rb * w[3];
         let dp = (pa * dw[0] + ra * dw[1] + pb * dw[2] + rb * dw[3]) / h;
@@ -149,9 +143,7 @@ impl Trajectory {
             lon: p.y,
             height: p.z,
         };
-        let rm = e.meridian_radius(p.x) + p.z;
-        let rn = e.prime_vertical_radius(p.x) + p.z;
-        let vel_in_ned = Vector3::new(dp.x * rm, dp.y * rn * p.x.cos(), -dp.z);
+        let vel_in_ned = e.ned_velocity(&position, &dp);
 
         // Attitude and angular rate.
         let delta = (a.rot_nav_from_body.inverse() * b.rot_nav_from_body).scaled_axis();

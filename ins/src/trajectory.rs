@@ -186,30 +186,14 @@ fn derivative<const N: usize>(f: impl Fn(f64) -> [f64; N], t: f64) -> [f64; N] {
     out
 }
 
-/// Geodetic rate `(φ̇, λ̇, ḣ)` for NED velocity `v` at `pos`.
-fn position_rate(e: &Ellipsoid, pos: &Geodetic, v: &Vector3<f64>) -> [f64; 3] {
-    let rm = e.meridian_radius(pos.lat) + pos.height;
-    let rn = e.prime_vertical_radius(pos.lat) + pos.height;
-    [v.x / rm, v.y / (rn * pos.lat.cos()), -v.z]
-}
-
 /// The geodetic position at `t0 + dt` by one RK4 step from `pos` at `t0`.
 fn rk4(e: &Ellipsoid, plan: &Plan, g: f64, pos: &Geodetic, t0: f64, dt: f64) -> Geodetic {
     let vel = |t: f64| plan.attitude_and_velocity(t, g).1;
-    let add = |p: &Geodetic, k: &[f64; 3], s: f64| Geodetic {
-        lat: p.lat + k[0] * s,
-        lon: p.lon + k[1] * s,
-        height: p.height + k[2] * s,
-    };
-    let k1 = position_rate(e, pos, &vel(t0));
-    let k2 = position_rate(e, &add(pos, &k1, dt / 2.0), &vel(t0 + dt / 2.0));
-    let k3 = position_rate(e, &add(pos, &k2, dt / 2.0), &vel(t0 + dt / 2.0));
-    let k4 = position_rate(e, &add(pos, &k3, dt), &vel(t0 + dt));
-    let mut k = [0.0; 3];
-    for i in 0..3 {
-        k[i] = (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0;
-    }
-    add(pos, &k, dt)
+    let k1 = e.geodetic_rate(pos, &vel(t0));
+    let k2 = e.geodetic_rate(&pos.moved(&k1, dt / 2.0), &vel(t0 + dt / 2.0));
+    let k3 = e.geodetic_rate(&pos.moved(&k2, dt / 2.0), &vel(t0 + dt / 2.0));
+    let k4 = e.geodetic_rate(&pos.moved(&k3, dt), &vel(t0 + dt));
+    pos.moved(&((k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0), dt)
 }
 
 /// Gauss–Legendre nodes and weights on [0, 1].

@@ -6,9 +6,9 @@
 //! `rot_cam_from_world` has rows x (right), y (up), z (from the centre towards the camera), so
 //! the centre has depth `P.z < 0` as the Snavely model requires. `t = −R C`.
 
-use nalgebra::{Matrix3, Vector3};
-use orient_ba::models::bal::{BalObservation, BalProblem};
-use orient_ins::{exp_so3, log_so3};
+use nalgebra::Vector3;
+use orient_ba::models::bal::{snavely_project, BalObservation, BalProblem};
+use orient_ins::{exp_so3, log_so3, rot_cam_from_map_looking_at};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -73,18 +73,6 @@ pub struct BalScene {
     pub seed: u64,
 }
 
-fn project(cam: &[f64; 9], x: &[f64; 3]) -> Option<[f64; 2]> {
-    let p = exp_so3(&Vector3::new(cam[0], cam[1], cam[2])) * Vector3::new(x[0], x[1], x[2])
-        + Vector3::new(cam[3], cam[4], cam[5]);
-    if p.z > -1e-6 {
-        return None;
-    }
-    let (px, py) = (-p.x / p.z, -p.y / p.z);
-    let r2 = px * px + py * py;
-    let d = 1.0 + r2 * (cam[7] + cam[8] * r2);
-    Some([cam[6] * d * px, cam[6] * d * py])
-}
-
 impl BalSceneSpec {
     /// The scene for this spec (deterministic in `seed`).
     pub fn generate(&self) -> BalScene {
@@ -97,10 +85,8 @@ impl BalSceneSpec {
             let a = std::f64::consts::TAU * i as f64 / self.num_cameras as f64;
             let h = if i % 2 == 0 { 0.25 } else { -0.25 } * self.ring_radius;
             let centre = Vector3::new(self.ring_radius * a.cos(), self.ring_radius * a.sin(), h);
-            let z = centre.normalize();
-            let x = Vector3::z().cross(&z).normalize();
-            let y = z.cross(&x);
-            let rot = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+            let rot = rot_cam_from_map_looking_at(&centre, &Vector3::zeros(), &Vector3::z(), 0.0)
+                .expect("ring cameras are never vertical above the centre");
             let phi = log_so3(&rot);
             let t = -rot * centre;
             cameras.push([
@@ -130,7 +116,9 @@ impl BalSceneSpec {
         let mut true_observations = Vec::new();
         for (pi, x) in points.iter().enumerate() {
             for (ci, cam) in cameras.iter().enumerate() {
-                let Some(uv) = project(cam, x) else { continue };
+                let Some(uv) = snavely_project(cam, x) else {
+                    continue;
+                };
                 let visible = rng.random::<f64>() < self.visibility;
                 let noise = [
                     gauss(&mut rng, self.noise_px),

@@ -139,6 +139,25 @@ impl Residual for SnavelyReprojection {
     }
 }
 
+/// `P = Exp(φ) X + t`: the point in the camera frame.
+fn camera_point(cam: &[f64], x: &[f64]) -> Vector3<f64> {
+    exp_so3(&Vector3::new(cam[0], cam[1], cam[2])) * Vector3::new(x[0], x[1], x[2])
+        + Vector3::new(cam[3], cam[4], cam[5])
+}
+
+/// The predicted image point `f d p` of world point `x` (3) seen by camera `cam` (9), or `None`
+/// when the point is not in front of the camera (the model's rule, see the module doc).
+pub fn snavely_project(cam: &[f64], x: &[f64]) -> Option<[f64; 2]> {
+    if -camera_point(cam, x).z < f64::EPSILON {
+        return None;
+    }
+    let mut predicted = [0.0; 2];
+    SnavelyReprojection { observed: [0.0; 2] }
+        .evaluate(&[cam, x], &mut predicted, None)
+        .ok()?;
+    Some(predicted)
+}
+
 /// The blocks of a BAL problem inside a [`Problem`].
 pub struct BalBlocks {
     pub cameras: Vec<BlockId>,
@@ -156,9 +175,7 @@ impl BalProblem {
                 else {
                     return false;
                 };
-                let p = exp_so3(&Vector3::new(c[0], c[1], c[2])) * Vector3::new(x[0], x[1], x[2])
-                    + Vector3::new(c[3], c[4], c[5]);
-                -p.z < f64::EPSILON
+                -camera_point(c, x).z < f64::EPSILON
             })
             .count()
     }

@@ -82,6 +82,24 @@ pub fn distortion(iop: &[f64], xy: [f64; 2]) -> ([f64; 2], Matrix2<f64>) {
     ([dx, dy], m)
 }
 
+/// The sensor-frame point that the backward model maps onto the ideal image point
+/// `(−c p_x/p_z, −c p_y/p_z)` ([`Affinity::Additive`]): `x̄ = ideal − Δ(x̄)` by fixed-point
+/// iteration (converges for any realistic distortion), then back to the sensor frame. The
+/// forward model of simulations.
+pub fn sensor_point_from_ideal(iop: &[f64], ideal: [f64; 2]) -> [f64; 2] {
+    let mut xy = ideal;
+    for _ in 0..60 {
+        let (d, _) = distortion(iop, xy);
+        let next = [ideal[0] - d[0], ideal[1] - d[1]];
+        let done = (next[0] - xy[0]).abs().max((next[1] - xy[1]).abs()) < 1e-15;
+        xy = next;
+        if done {
+            break;
+        }
+    }
+    [xy[0] + iop[io::XP], iop[io::YP] - xy[1]]
+}
+
 /// How the affinity terms B1 (x scale) and B2 (shear) enter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Affinity {
@@ -331,12 +349,7 @@ mod tests {
         let point = [0.3, -0.2, 0.1];
         let p = q * (Vector3::from_column_slice(&point) - Vector3::from_column_slice(&x0));
         let ideal = [-iop[io::C] * p.x / p.z, -iop[io::C] * p.y / p.z];
-        let mut xy = ideal;
-        for _ in 0..50 {
-            let (d, _) = distortion(&iop, xy);
-            xy = [ideal[0] - d[0], ideal[1] - d[1]];
-        }
-        let sensor = [xy[0] + iop[io::XP], iop[io::YP] - xy[1]];
+        let sensor = sensor_point_from_ideal(&iop, ideal);
         let res = ImagePoint {
             sensor_mm: sensor,
             affinity: Affinity::Additive,

@@ -782,8 +782,8 @@ fn similarity_fit(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::camera::{distortion, io};
-    use nalgebra::{Matrix3, Vector3};
+    use crate::models::camera::{io, sensor_point_from_ideal};
+    use nalgebra::Vector3;
 
     /// A convergent network: 12 images on a ring (alternately rolled 90°) looking at a 3D field
     /// of 80 points; observations generated with the forward model and ±σ pseudo-noise.
@@ -819,13 +819,18 @@ mod tests {
         for i in 0..12 {
             let a = i as f64 * std::f64::consts::TAU / 12.0;
             let centre = Vector3::new(3.0 * a.cos(), 3.0 * a.sin(), 2.0);
-            let z = centre.normalize(); // cam z points from the target to the camera
-            let x = Vector3::z().cross(&z).normalize();
-            let y = z.cross(&x);
-            let mut rot = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
-            if i % 2 == 1 {
-                rot = Matrix3::new(0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0) * rot;
-            }
+            let roll = if i % 2 == 1 {
+                -std::f64::consts::FRAC_PI_2
+            } else {
+                0.0
+            };
+            let rot = orient_ins::rot_cam_from_map_looking_at(
+                &centre,
+                &Vector3::zeros(),
+                &Vector3::z(),
+                roll,
+            )
+            .unwrap();
             truth.images.push(Image {
                 name: format!("im{i}"),
                 camera: 0,
@@ -837,16 +842,9 @@ mod tests {
             for (j, p) in truth.points.iter().enumerate() {
                 let pc = im.rot_cam_from_map * (p.position - im.centre_in_map);
                 let ideal = [-truth_iop[0] * pc.x / pc.z, -truth_iop[0] * pc.y / pc.z];
-                let mut xy = ideal;
-                for _ in 0..60 {
-                    let (d, _) = distortion(&truth_iop, xy);
-                    xy = [ideal[0] - d[0], ideal[1] - d[1]];
-                }
+                let exact = sensor_point_from_ideal(&truth_iop, ideal);
                 let noise = sigma_mm * if (i * 7 + j * 3) % 2 == 0 { 1.0 } else { -1.0 };
-                let sensor = [
-                    xy[0] + truth_iop[io::XP] + noise,
-                    truth_iop[io::YP] - xy[1] - noise,
-                ];
+                let sensor = [exact[0] + noise, exact[1] - noise];
                 truth.observations.push(Observation {
                     image: i,
                     point: j,
