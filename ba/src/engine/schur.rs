@@ -153,17 +153,21 @@ impl Schur {
             e_w_ptr.push(w_reduced.len());
         }
 
-        // S pattern: every diagonal block, residual pairs, point pairs.
-        let mut pattern: BTreeMap<(usize, usize), usize> = BTreeMap::new();
-        for c in 0..nred {
-            pattern.insert((c, c), 0);
-        }
         let reduced_slots = |rl: &super::layout::ResidualLayout| {
             rl.slots
                 .clone()
                 .filter(|&s| reduced_index[layout.slots[s].block] != NONE)
         };
-        for rl in &layout.residuals {
+        // Pair lists, each pair with its S block (row ≥ col); offsets follow from the pattern.
+        let (mut r_pair_ptr, mut r_pairs, mut r_keys) = (vec![0], Vec::new(), Vec::new());
+        let mut orphans = Vec::new();
+        for (ri, rl) in layout.residuals.iter().enumerate() {
+            let has_eliminated = rl.slots.clone().any(|s| {
+                layout.blocks[layout.slots[s].block].state == crate::problem::BlockState::Eliminated
+            });
+            if !has_eliminated {
+                orphans.push(ri);
+            }
             for sa in reduced_slots(rl) {
                 for sb in reduced_slots(rl) {
                     let (ca, cb) = (
@@ -171,19 +175,34 @@ impl Schur {
                         reduced_index[layout.slots[sb].block],
                     );
                     if cb <= ca {
-                        pattern.insert((ca, cb), 0);
+                        r_pairs.push(ResidualPair {
+                            a: sa,
+                            b: sb,
+                            s_offset: 0,
+                        });
+                        r_keys.push((ca, cb));
                     }
                 }
             }
+            r_pair_ptr.push(r_pairs.len());
         }
+        let (mut e_pair_ptr, mut pairs, mut p_keys) = (vec![0], Vec::new(), Vec::new());
         for k in 0..layout.eliminated_blocks.len() {
             for i in e_w_ptr[k]..e_w_ptr[k + 1] {
                 for j in e_w_ptr[k]..e_w_ptr[k + 1] {
                     if w_reduced[j] <= w_reduced[i] {
-                        pattern.insert((w_reduced[i], w_reduced[j]), 0);
+                        pairs.push(PointPair { i, j, s_offset: 0 });
+                        p_keys.push((w_reduced[i], w_reduced[j]));
                     }
                 }
             }
+            e_pair_ptr.push(pairs.len());
+        }
+
+        // S pattern: every diagonal block and every pair's block, column-major.
+        let mut pattern: BTreeMap<(usize, usize), usize> = (0..nred).map(|c| ((c, c), 0)).collect();
+        for &key in r_keys.iter().chain(&p_keys) {
+            pattern.insert(key, 0);
         }
         let mut keys: Vec<(usize, usize)> = pattern.keys().copied().collect();
         keys.sort_by_key(|&(r, c)| (c, r));
@@ -202,52 +221,11 @@ impl Schur {
             });
             slen += tangent_of(row) * tangent_of(col);
         }
-
-        // Pair lists with their S offsets.
-        let mut r_pair_ptr = vec![0];
-        let mut r_pairs = Vec::new();
-        let mut orphans = Vec::new();
-        for (ri, rl) in layout.residuals.iter().enumerate() {
-            let mut has_eliminated = false;
-            for s in rl.slots.clone() {
-                let b = &layout.blocks[layout.slots[s].block];
-                has_eliminated |= b.state == crate::problem::BlockState::Eliminated;
-            }
-            if !has_eliminated {
-                orphans.push(ri);
-            }
-            for sa in reduced_slots(rl) {
-                for sb in reduced_slots(rl) {
-                    let (ca, cb) = (
-                        reduced_index[layout.slots[sa].block],
-                        reduced_index[layout.slots[sb].block],
-                    );
-                    if cb <= ca {
-                        r_pairs.push(ResidualPair {
-                            a: sa,
-                            b: sb,
-                            s_offset: pattern[&(ca, cb)],
-                        });
-                    }
-                }
-            }
-            r_pair_ptr.push(r_pairs.len());
+        for (p, key) in r_pairs.iter_mut().zip(&r_keys) {
+            p.s_offset = pattern[key];
         }
-        let mut e_pair_ptr = vec![0];
-        let mut pairs = Vec::new();
-        for k in 0..layout.eliminated_blocks.len() {
-            for i in e_w_ptr[k]..e_w_ptr[k + 1] {
-                for j in e_w_ptr[k]..e_w_ptr[k + 1] {
-                    if w_reduced[j] <= w_reduced[i] {
-                        pairs.push(PointPair {
-                            i,
-                            j,
-                            s_offset: pattern[&(w_reduced[i], w_reduced[j])],
-                        });
-                    }
-                }
-            }
-            e_pair_ptr.push(pairs.len());
+        for (p, key) in pairs.iter_mut().zip(&p_keys) {
+            p.s_offset = pattern[key];
         }
 
         let uniform_reduced_tangent = match (0..nred).map(tangent_of).min() {
