@@ -9,6 +9,12 @@
 //!   forward-right-down (orient's `body`). Times are GPS seconds of week and must increase
 //!   strictly; the `dt` of a record is its time minus the previous record's time, and the first
 //!   record takes the second interval (`t1 − t0`), so a file needs at least two records.
+//!   **Gaps** (dropped samples) are not errors: [`find_imu_gaps`] reports every interval longer
+//!   than 1.5 nominal intervals (`imudatarate`). The repair is documented, not applied: the
+//!   increment that ends a gap keeps its long `dt = t_k − t_{k−1}` and the mechanization
+//!   integrates it as one step (it handles uneven intervals): gravity, Coriolis and Earth-rate
+//!   terms are integrated over the whole `dt`, while the `Δθ`, `Δv` of the dropped samples are
+//!   lost (not interpolated). Intervals shorter than nominal are accepted as they are.
 //! * **GNSS** ([`read_gnss`]): `sow  lat [deg]  lon [deg]  h [m]  σN σE σD [m]` → [`GnssFix`];
 //!   times strictly increasing, σ > 0.
 //! * **Navigation result** ([`write_nav`], [`read_nav`]): `week sow lat lon [deg] h [m]
@@ -23,7 +29,12 @@
 //!   strings — and reports anything else (block sequences `- x`, anchors, multi-line flow
 //!   lists, deeper nesting, tabs in indentation, duplicate keys) as an error with its line, so
 //!   every error names file, line and field. Unknown keys are **kept** in
-//!   [`KfGinsConfig::unknown_keys`] with their line and raw text.
+//!   [`KfGinsConfig::unknown_keys`] with their line and raw text. Values are checked:
+//!   `imudatalen` ≥ 7, `imudatarate` > 0, `imunoise.corrtime` > 0, every standard deviation
+//!   and noise value ≥ 0, `endtime` either `-1` or > `starttime`, `initpos` latitude in
+//!   [−90°, 90°].
+//! * [`write_config`] writes a [`KfGinsConfig`] that [`read_config`] reads back equal (apart
+//!   from `unknown_keys`, which are not written).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -141,6 +152,45 @@ pub fn parse_imu(text: &str, file: &str) -> Result<Vec<ImuIncrement>, IoError> {
             Ok(out)
         }
     }
+}
+
+/// An IMU interval longer than 1.5 nominal intervals (see [`find_imu_gaps`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuGap {
+    /// 0-based index of the increment that ends the gap (its `dt` spans the gap).
+    pub record: usize,
+    /// Time of the previous increment (s).
+    pub start: f64,
+    /// Time of increment `record` (s).
+    pub end: f64,
+    /// Samples missing at the nominal rate: `round((end − start)·rate) − 1` (≥ 1).
+    pub missing_samples: usize,
+}
+
+/// The gaps of an IMU record: every pair of consecutive increments with
+/// `t_k − t_{k−1} > 1.5 / nominal_rate_hz`, in order. Empty if `nominal_rate_hz` is not finite
+/// and > 0. What the mechanization does with a gap is in the module documentation.
+pub fn find_imu_gaps(increments: &[ImuIncrement], nominal_rate_hz: f64) -> Vec<ImuGap> {
+    if !(nominal_rate_hz.is_finite() && nominal_rate_hz > 0.0) {
+        return Vec::new();
+    }
+    let limit = 1.5 / nominal_rate_hz;
+    increments
+        .windows(2)
+        .enumerate()
+        .filter_map(|(k, w)| {
+            let interval = w[1].time - w[0].time;
+            (interval > limit).then(|| ImuGap {
+                record: k + 1,
+                start: w[0].time,
+                end: w[1].time,
+                // interval·rate > 1.5, so the rounded count is ≥ 2; saturating cast.
+                missing_samples: ((interval * nominal_rate_hz).round() as usize)
+                    .saturating_sub(1)
+                    .max(1),
+            })
+        })
+        .collect()
 }
 
 const GNSS_COLUMNS: [&str; 7] = [
@@ -711,13 +761,6 @@ impl<'a> Fields<'a> {
         self.number_of(key, e)
     }
 
-    fn opt_number(&mut self, key: &str) -> Result<Option<f64>, IoError> {
-        match self.get(key) {
-            Some(e) => self.number_of(key, e).map(Some),
-            None => Ok(None),
-        }
-    }
-
     fn vec3_of(&self, key: &str, e: &'a Entry) -> Result<[f64; 3], IoError> {
         let path = self.path(key);
         let Value::List(items) = &e.value else {
@@ -751,6 +794,48 @@ impl<'a> Fields<'a> {
     fn opt_vec3(&mut self, key: &str) -> Result<Option<[f64; 3]>, IoError> {
         match self.get(key) {
             Some(e) => self.vec3_of(key, e).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    /// A required number that must be > 0 (a rate, a correlation time).
+    fn positive_number(&mut self, key: &str) -> Result<f64, IoError> {
+        let e = self.require(key)?;
+        let v = self.number_of(key, e)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(parse_error(
+                self.file,
+                e.line,
+                self.path(key),
+                format!("must be > 0, found {v}"),
+            ))
+        }
+    }
+
+    /// A list of three standard deviations (or noise densities), each ≥ 0.
+    fn std_vec3_of(&self, key: &str, e: &'a Entry) -> Result<[f64; 3], IoError> {
+        let v = self.vec3_of(key, e)?;
+        if let Some(k) = v.iter().position(|&x| x < 0.0) {
+            return Err(parse_error(
+                self.file,
+                e.line,
+                format!("{}[{k}]", self.path(key)),
+                format!("a standard deviation must be >= 0, found {}", v[k]),
+            ));
+        }
+        Ok(v)
+    }
+
+    fn std_vec3(&mut self, key: &str) -> Result<[f64; 3], IoError> {
+        let e = self.require(key)?;
+        self.std_vec3_of(key, e)
+    }
+
+    fn opt_std_vec3(&mut self, key: &str) -> Result<Option<[f64; 3]>, IoError> {
+        match self.get(key) {
+            Some(e) => self.std_vec3_of(key, e).map(Some),
             None => Ok(None),
         }
     }
@@ -792,30 +877,57 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
     let noise_line = noise_entries.last().map_or(noise_entry.line, |e| e.line);
     let mut n = Fields::new(file, "imunoise", noise_entries, noise_line);
     let imu_noise = KfGinsImuNoise {
-        arw_deg_per_sqrt_h: n.vec3("arw")?,
-        vrw_m_per_s_per_sqrt_h: n.vec3("vrw")?,
-        gyro_bias_std_deg_per_h: n.vec3("gbstd")?,
-        accel_bias_std_mgal: n.vec3("abstd")?,
-        gyro_scale_std_ppm: n.vec3("gsstd")?,
-        accel_scale_std_ppm: n.vec3("asstd")?,
-        corr_time_h: n.number("corrtime")?,
+        arw_deg_per_sqrt_h: n.std_vec3("arw")?,
+        vrw_m_per_s_per_sqrt_h: n.std_vec3("vrw")?,
+        gyro_bias_std_deg_per_h: n.std_vec3("gbstd")?,
+        accel_bias_std_mgal: n.std_vec3("abstd")?,
+        gyro_scale_std_ppm: n.std_vec3("gsstd")?,
+        accel_scale_std_ppm: n.std_vec3("asstd")?,
+        corr_time_h: n.positive_number("corrtime")?,
     };
 
     let imu_data_columns = match f.get("imudatalen") {
         Some(e) => {
             let s = f.scalar_of("imudatalen", e)?;
-            crate::text::unsigned(file, e.line, "imudatalen", s)?
+            let columns = crate::text::unsigned(file, e.line, "imudatalen", s)?;
+            if columns < 7 {
+                return Err(parse_error(
+                    file,
+                    e.line,
+                    "imudatalen",
+                    format!("an IMU record has at least 7 columns (sow, 3 dtheta, 3 dvel), found {columns}"),
+                ));
+            }
+            columns
         }
         None => 7,
     };
-    let end_time_s = f.opt_number("endtime")?.filter(|&t| t != -1.0);
+    let start_time_s = f.number("starttime")?;
+    let end_time_s = match f.get("endtime") {
+        Some(e) => {
+            let t = f.number_of("endtime", e)?;
+            if t == -1.0 {
+                None
+            } else if t > start_time_s {
+                Some(t)
+            } else {
+                return Err(parse_error(
+                    file,
+                    e.line,
+                    "endtime",
+                    format!("must be -1 (to the end of the IMU file) or > starttime ({start_time_s} s), found {t}"),
+                ));
+            }
+        }
+        None => None,
+    };
     let mut config = KfGinsConfig {
         imu_path: f.string("imupath")?,
         gnss_path: f.string("gnsspath")?,
         output_path: f.opt_string("outputpath")?,
         imu_data_columns,
-        imu_data_rate_hz: f.number("imudatarate")?,
-        start_time_s: f.number("starttime")?,
+        imu_data_rate_hz: f.positive_number("imudatarate")?,
+        start_time_s,
         end_time_s,
         init_lat_lon_deg_height_m: f.vec3("initpos")?,
         init_vel_ned_m_per_s: f.vec3("initvel")?,
@@ -824,13 +936,13 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
         init_accel_bias_mgal: f.opt_vec3("initaccbias")?.unwrap_or_default(),
         init_gyro_scale_ppm: f.opt_vec3("initgyrscale")?.unwrap_or_default(),
         init_accel_scale_ppm: f.opt_vec3("initaccscale")?.unwrap_or_default(),
-        init_pos_std_ned_m: f.vec3("initposstd")?,
-        init_vel_std_ned_m_per_s: f.vec3("initvelstd")?,
-        init_att_std_roll_pitch_yaw_deg: f.vec3("initattstd")?,
-        init_gyro_bias_std_deg_per_h: f.opt_vec3("initbgstd")?,
-        init_accel_bias_std_mgal: f.opt_vec3("initbastd")?,
-        init_gyro_scale_std_ppm: f.opt_vec3("initsgstd")?,
-        init_accel_scale_std_ppm: f.opt_vec3("initsastd")?,
+        init_pos_std_ned_m: f.std_vec3("initposstd")?,
+        init_vel_std_ned_m_per_s: f.std_vec3("initvelstd")?,
+        init_att_std_roll_pitch_yaw_deg: f.std_vec3("initattstd")?,
+        init_gyro_bias_std_deg_per_h: f.opt_std_vec3("initbgstd")?,
+        init_accel_bias_std_mgal: f.opt_std_vec3("initbastd")?,
+        init_gyro_scale_std_ppm: f.opt_std_vec3("initsgstd")?,
+        init_accel_scale_std_ppm: f.opt_std_vec3("initsastd")?,
         imu_noise,
         antenna_lever_arm_in_body_m: f.vec3("antlever")?,
         unknown_keys: Vec::new(),
@@ -849,6 +961,125 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
     n.unknown(&mut config.unknown_keys);
     config.unknown_keys.sort_by_key(|k| k.line);
     Ok(config)
+}
+
+/// The YAML text of a string value: quoted with `"` (or `'` if it contains `"`); `None` if it
+/// cannot be written so that [`parse_config`] reads it back (control characters, both quotes).
+fn yaml_string(value: &str) -> Option<String> {
+    if value.chars().any(char::is_control) {
+        return None;
+    }
+    ['"', '\'']
+        .into_iter()
+        .find(|&q| !value.contains(q))
+        .map(|q| format!("{q}{value}{q}"))
+}
+
+/// `[a, b, c]` with each number in Rust's shortest round-trip form (`{:?}`).
+fn yaml_vec3(v: &[f64; 3]) -> String {
+    format!("[{:?}, {:?}, {:?}]", v[0], v[1], v[2])
+}
+
+/// Writes `config` as a KF-GINS YAML file (atomically) with the keys KF-GINS uses; numbers in
+/// shortest round-trip form, `endtime: -1` for `None`, optional keys (`outputpath`,
+/// `initbgstd`, `initbastd`, `initsgstd`, `initsastd`) only when set; `unknown_keys` are not
+/// written. The text is parsed back before writing: anything [`parse_config`] would reject or
+/// read differently (a non-finite number, a negative standard deviation, `end_time_s ==
+/// Some(-1.0)`, a path with a control character or with both quote characters) is refused as
+/// [`IoError::Invalid`] naming the key, and nothing is written.
+pub fn write_config(path: &Path, config: &KfGinsConfig) -> Result<(), IoError> {
+    let file = name(path);
+    let invalid = |field: &str, message: String| IoError::Invalid {
+        file: file.clone(),
+        field: field.to_owned(),
+        message,
+    };
+    let string = |key: &str, value: &str| {
+        yaml_string(value).ok_or_else(|| {
+            invalid(
+                key,
+                format!(
+                    "`{}` cannot be written as a YAML string (control character, or both quote characters)",
+                    show(value)
+                ),
+            )
+        })
+    };
+    if config.end_time_s == Some(-1.0) {
+        return Err(invalid(
+            "endtime",
+            "-1 in the file means no end time; use `None`".to_owned(),
+        ));
+    }
+
+    let mut text = String::from("# KF-GINS configuration\n");
+    let _ = writeln!(text, "imupath: {}", string("imupath", &config.imu_path)?);
+    let _ = writeln!(text, "gnsspath: {}", string("gnsspath", &config.gnss_path)?);
+    if let Some(out) = &config.output_path {
+        let _ = writeln!(text, "outputpath: {}", string("outputpath", out)?);
+    }
+    let _ = writeln!(text, "imudatalen: {}", config.imu_data_columns);
+    let _ = writeln!(text, "imudatarate: {:?}", config.imu_data_rate_hz);
+    let _ = writeln!(text, "starttime: {:?}", config.start_time_s);
+    match config.end_time_s {
+        Some(t) => {
+            let _ = writeln!(text, "endtime: {t:?}");
+        }
+        None => text.push_str("endtime: -1\n"),
+    }
+    let vectors: [(&str, Option<&[f64; 3]>); 14] = [
+        ("initpos", Some(&config.init_lat_lon_deg_height_m)),
+        ("initvel", Some(&config.init_vel_ned_m_per_s)),
+        ("initatt", Some(&config.init_roll_pitch_yaw_deg)),
+        ("initgyrbias", Some(&config.init_gyro_bias_deg_per_h)),
+        ("initaccbias", Some(&config.init_accel_bias_mgal)),
+        ("initgyrscale", Some(&config.init_gyro_scale_ppm)),
+        ("initaccscale", Some(&config.init_accel_scale_ppm)),
+        ("initposstd", Some(&config.init_pos_std_ned_m)),
+        ("initvelstd", Some(&config.init_vel_std_ned_m_per_s)),
+        ("initattstd", Some(&config.init_att_std_roll_pitch_yaw_deg)),
+        ("initbgstd", config.init_gyro_bias_std_deg_per_h.as_ref()),
+        ("initbastd", config.init_accel_bias_std_mgal.as_ref()),
+        ("initsgstd", config.init_gyro_scale_std_ppm.as_ref()),
+        ("initsastd", config.init_accel_scale_std_ppm.as_ref()),
+    ];
+    for (key, value) in vectors {
+        if let Some(v) = value {
+            let _ = writeln!(text, "{key}: {}", yaml_vec3(v));
+        }
+    }
+    let noise = &config.imu_noise;
+    text.push_str("imunoise:\n");
+    for (key, v) in [
+        ("arw", &noise.arw_deg_per_sqrt_h),
+        ("vrw", &noise.vrw_m_per_s_per_sqrt_h),
+        ("gbstd", &noise.gyro_bias_std_deg_per_h),
+        ("abstd", &noise.accel_bias_std_mgal),
+        ("gsstd", &noise.gyro_scale_std_ppm),
+        ("asstd", &noise.accel_scale_std_ppm),
+    ] {
+        let _ = writeln!(text, "  {key}: {}", yaml_vec3(v));
+    }
+    let _ = writeln!(text, "  corrtime: {:?}", noise.corr_time_h);
+    let _ = writeln!(
+        text,
+        "antlever: {}",
+        yaml_vec3(&config.antenna_lever_arm_in_body_m)
+    );
+
+    let back = parse_config(&text, &file).map_err(|e| match e {
+        IoError::Parse { field, message, .. } => invalid(&field, message),
+        other => other,
+    })?;
+    let mut expected = config.clone();
+    expected.unknown_keys.clear();
+    if back != expected {
+        return Err(invalid(
+            "config",
+            "the written text would not read back equal".to_owned(),
+        ));
+    }
+    crate::write_atomically(path, text.as_bytes())
 }
 
 #[cfg(test)]
@@ -1273,5 +1504,467 @@ gnssoutage: true
         assert!(err.contains("row[2].dvel_y"), "{err}");
         assert!(!dir.join("bad.txt").exists(), "nothing half-written");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Three IMU records at 200 Hz, each line `sow Δθ Δv` with distinct values.
+    const IMU3: &str = "100.000 1e-5 2e-5 3e-5 0.001 0.002 -0.049\n\
+        100.005 1e-5 2e-5 3e-5 0.001 0.002 -0.049\n\
+        100.010 1e-5 2e-5 3e-5 0.001 0.002 -0.049\n";
+
+    /// `text` with field `k` of line `line` (1-based) replaced by `token`.
+    fn with_field(text: &str, line: usize, k: usize, token: &str) -> String {
+        text.lines()
+            .enumerate()
+            .map(|(i, l)| {
+                let mut f: Vec<&str> = l.split_whitespace().collect();
+                if i + 1 == line {
+                    f[k] = token;
+                }
+                f.join(" ") + "\n"
+            })
+            .collect()
+    }
+
+    /// `text` with line `line` (1-based) cut to its first `n` fields.
+    fn truncated(text: &str, line: usize, n: usize) -> String {
+        text.lines()
+            .enumerate()
+            .map(|(i, l)| {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                let keep = if i + 1 == line { n } else { f.len() };
+                f[..keep].join(" ") + "\n"
+            })
+            .collect()
+    }
+
+    #[test]
+    fn imu_time_going_backwards_is_an_error() {
+        let e = parse_imu(&with_field(IMU3, 3, 0, "100.004"), "imu.txt").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "imu.txt:3: field `time`: time 100.004 s does not increase (previous record: 100.005 s)"
+        );
+    }
+
+    #[test]
+    fn gnss_time_going_backwards_is_an_error() {
+        let e = parse_gnss(&GNSS.replace("456251.000", "456249.5"), "g.txt").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "g.txt:2: field `time`: time 456249.5 s does not increase (previous record: 456250 s)"
+        );
+    }
+
+    #[test]
+    fn imu_duplicate_epoch_is_an_error() {
+        let e = parse_imu(&with_field(IMU3, 2, 0, "100.000"), "imu.txt").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "imu.txt:2: field `time`: time 100 s does not increase (previous record: 100 s)"
+        );
+    }
+
+    #[test]
+    fn gnss_duplicate_epoch_is_an_error() {
+        let e = parse_gnss(&GNSS.replace("456251.000", "456250"), "g.txt").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "g.txt:2: field `time`: time 456250 s does not increase (previous record: 456250 s)"
+        );
+    }
+
+    #[test]
+    fn imu_gaps_are_reported_and_bridged_by_one_long_interval() {
+        // Sample indices at 200 Hz; intervals 1, 1, 3 (gap), 1, 2 (gap), 1, 1.4, 1.6 (gap), 0.3.
+        let rate = 200.0;
+        let index = [0.0, 1.0, 2.0, 5.0, 6.0, 8.0, 9.0, 10.4, 12.0, 12.3];
+        let incs: Vec<ImuIncrement> = index
+            .iter()
+            .map(|&i| ImuIncrement::zero(1000.0 + i / rate))
+            .collect();
+        let gaps = find_imu_gaps(&incs, rate);
+        let summary: Vec<(usize, usize)> =
+            gaps.iter().map(|g| (g.record, g.missing_samples)).collect();
+        assert_eq!(summary, [(3, 2), (5, 1), (8, 1)]);
+        assert_eq!((gaps[0].start, gaps[0].end), (incs[2].time, incs[3].time));
+        assert!(find_imu_gaps(&incs, 0.0).is_empty());
+        assert!(find_imu_gaps(&incs, f64::NAN).is_empty());
+        assert!(find_imu_gaps(&incs[..1], rate).is_empty());
+
+        // The reader accepts the gap; the increment after it carries the whole interval.
+        let text = with_field(IMU3, 3, 0, "100.020");
+        let imu = parse_imu(&text, "imu.txt").unwrap();
+        assert!((imu[2].dt - 0.015).abs() < 1e-12);
+        let gaps = find_imu_gaps(&imu, rate);
+        assert_eq!(gaps.len(), 1);
+        assert_eq!((gaps[0].record, gaps[0].missing_samples), (2, 2));
+    }
+
+    #[test]
+    fn gnss_sigma_not_positive_is_an_error() {
+        for (k, field) in ["sigma_n_m", "sigma_e_m", "sigma_d_m"]
+            .into_iter()
+            .enumerate()
+        {
+            for token in ["0", "-0.01", "-0"] {
+                let text = with_field(GNSS, 2, 4 + k, token);
+                let e = parse_gnss(&text, "g.txt").unwrap_err();
+                assert_eq!(
+                    e.to_string(),
+                    format!("g.txt:2: field `{field}`: must be > 0, found `{token}`")
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_numbers_are_errors_in_every_column() {
+        for token in ["NaN", "nan", "inf", "-inf", "infinity"] {
+            for (k, field) in IMU_COLUMNS.iter().enumerate() {
+                let e = parse_imu(&with_field(IMU3, 2, k, token), "imu.txt").unwrap_err();
+                assert_eq!(
+                    e.to_string(),
+                    format!("imu.txt:2: field `{field}`: not a finite number: `{token}`")
+                );
+            }
+            for (k, field) in GNSS_COLUMNS.iter().enumerate() {
+                let e = parse_gnss(&with_field(GNSS, 2, k, token), "g.txt").unwrap_err();
+                assert_eq!(
+                    e.to_string(),
+                    format!("g.txt:2: field `{field}`: not a finite number: `{token}`")
+                );
+            }
+            let nav = "0 456300 30.44 114.47 20.9 0 0 0 0.8 -2.0 185.7\n";
+            for (k, field) in NAV_COLUMNS.iter().enumerate() {
+                let e = parse_nav(&with_field(nav, 1, k, token), "t.nav").unwrap_err();
+                assert_eq!(
+                    e.to_string(),
+                    format!("t.nav:1: field `{field}`: not a finite number: `{token}`")
+                );
+            }
+            for (from, to, expected) in [
+                (
+                    "imudatarate: 200",
+                    "imudatarate: T",
+                    "k.yaml:4: field `imudatarate`",
+                ),
+                (
+                    "initpos: [ 30.4447873701",
+                    "initpos: [ T",
+                    "k.yaml:7: field `initpos[0]`",
+                ),
+                (
+                    "  corrtime: 4.0",
+                    "  corrtime: T",
+                    "k.yaml:21: field `imunoise.corrtime`",
+                ),
+            ] {
+                let text = CONFIG.replacen(from, &to.replace('T', token), 1);
+                let e = parse_config(&text, "k.yaml").unwrap_err();
+                assert_eq!(
+                    e.to_string(),
+                    format!("{expected}: not a finite number: `{token}`")
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn too_few_columns_name_the_missing_field() {
+        for (n, field) in IMU_COLUMNS.iter().enumerate().skip(1) {
+            let e = parse_imu(&truncated(IMU3, 2, n), "imu.txt").unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("imu.txt:2: field `{field}`: missing: the record has {n} of 7 columns")
+            );
+        }
+        for (n, field) in GNSS_COLUMNS.iter().enumerate().skip(1) {
+            let e = parse_gnss(&truncated(GNSS, 2, n), "g.txt").unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("g.txt:2: field `{field}`: missing: the record has {n} of 7 columns")
+            );
+        }
+        let nav = "0 456300 30.44 114.47 20.9 0 0 0 0.8 -2.0 185.7\n";
+        for (n, field) in NAV_COLUMNS.iter().enumerate().skip(1) {
+            let e = parse_nav(&truncated(nav, 1, n), "t.nav").unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("t.nav:1: field `{field}`: missing: the record has {n} of 11 columns")
+            );
+        }
+    }
+
+    #[test]
+    fn config_key_of_wrong_type_or_unit_names_file_line_and_key() {
+        let cases: &[(&str, &str, &str)] = &[
+            (
+                "imudatarate: 200",
+                "imudatarate: fast",
+                "k.yaml:4: field `imudatarate`: expected a number, found `fast`",
+            ),
+            (
+                "imudatarate: 200",
+                "imudatarate: [200]",
+                "k.yaml:4: field `imudatarate`: expected a single value",
+            ),
+            (
+                "imudatarate: 200",
+                "imudatarate: 0",
+                "k.yaml:4: field `imudatarate`: must be > 0, found 0",
+            ),
+            (
+                "imudatarate: 200",
+                "imudatarate: -200",
+                "k.yaml:4: field `imudatarate`: must be > 0, found -200",
+            ),
+            (
+                "imudatarate: 200",
+                "imudatalen: 6\nimudatarate: 200",
+                "k.yaml:4: field `imudatalen`: an IMU record has at least 7 columns",
+            ),
+            (
+                "imudatarate: 200",
+                "imudatalen: 7.5\nimudatarate: 200",
+                "k.yaml:4: field `imudatalen`: expected a non-negative integer, found `7.5`",
+            ),
+            (
+                "starttime: 456300",
+                "starttime: \"abc\"",
+                "k.yaml:5: field `starttime`: expected a number, found `abc`",
+            ),
+            (
+                "endtime: -1",
+                "endtime: 456000",
+                "k.yaml:6: field `endtime`: must be -1 (to the end of the IMU file) or > starttime",
+            ),
+            (
+                "endtime: -1",
+                "endtime: -2",
+                "k.yaml:6: field `endtime`: must be -1",
+            ),
+            (
+                "initpos: [ 30.4447873701, 114.4718632047, 20.899 ]",
+                "initpos: [1, 2]",
+                "k.yaml:7: field `initpos`: expected 3 values, found 2",
+            ),
+            (
+                "initpos: [ 30.4447873701, 114.4718632047, 20.899 ]",
+                "initpos: [1, 2, 3, 4]",
+                "k.yaml:7: field `initpos`: expected 3 values, found 4",
+            ),
+            (
+                "initpos: [ 30.4447873701",
+                "initpos: [ 91",
+                "k.yaml:7: field `initpos[0]`: latitude is outside",
+            ),
+            (
+                "initpos: [ 30.4447873701",
+                "initpos: [ 30deg",
+                "k.yaml:7: field `initpos[0]`: expected a number, found `30deg`",
+            ),
+            (
+                "initposstd: [ 0.005",
+                "initposstd: [ -0.005",
+                "k.yaml:10: field `initposstd[0]`: a standard deviation must be >= 0, found -0.005",
+            ),
+            (
+                "initattstd: [ 0.003, 0.003, 0.023 ]",
+                "initattstd: 0.003",
+                "k.yaml:12: field `initattstd`: expected a list `[a, b, c]`",
+            ),
+            (
+                "initbgstd: [ 1, 1, 1 ]",
+                "initbgstd: 1",
+                "k.yaml:13: field `initbgstd`: expected a list `[a, b, c]`",
+            ),
+            (
+                "initbgstd: [ 1, 1, 1 ]",
+                "initbgstd: [ 1, -1, 1 ]",
+                "k.yaml:13: field `initbgstd[1]`: a standard deviation must be >= 0",
+            ),
+            (
+                "imupath: \"./dataset/Leador-A15.txt\"",
+                "imupath: [a, b]",
+                "k.yaml:2: field `imupath`: expected a single value",
+            ),
+            (
+                "  gbstd: [0.027, 0.027, 0.027]",
+                "  gbstd: [0.027, -0.027, 0.027]",
+                "k.yaml:17: field `imunoise.gbstd[1]`: a standard deviation must be >= 0",
+            ),
+            (
+                "  abstd: [15.0, 15.0, 15.0]",
+                "  abstd: 15.0",
+                "k.yaml:18: field `imunoise.abstd`: expected a list `[a, b, c]`",
+            ),
+            (
+                "  corrtime: 4.0",
+                "  corrtime: 0",
+                "k.yaml:21: field `imunoise.corrtime`: must be > 0, found 0",
+            ),
+            (
+                "  corrtime: 4.0",
+                "  corrtime: [4, 4, 4]",
+                "k.yaml:21: field `imunoise.corrtime`: expected a single value",
+            ),
+            (
+                "antlever:  [ 0.136, -0.301, -0.184 ]",
+                "antlever: 0.136",
+                "k.yaml:23: field `antlever`: expected a list `[a, b, c]`",
+            ),
+        ];
+        for (from, to, expected) in cases {
+            assert!(CONFIG.contains(from), "{from}");
+            let e = parse_config(&CONFIG.replacen(from, to, 1), "k.yaml").unwrap_err();
+            assert!(matches!(e, IoError::Parse { .. }), "{e:?}");
+            assert!(
+                e.to_string().starts_with(expected),
+                "{e}\n  expected: {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn writers_never_write_non_finite_numbers() {
+        let dir = temp_files("kfgins-non-finite", &[]);
+        let inc = |t: f64| ImuIncrement {
+            time: t,
+            dt: 0.005,
+            dtheta: Vector3::new(1e-5, 0.0, 0.0),
+            dvel: Vector3::new(0.0, 0.0, -0.049),
+        };
+        let mut incs = vec![inc(1.0), inc(1.005)];
+        incs[1].dtheta.z = f64::INFINITY;
+        let e = write_imu(&dir.join("imu.txt"), &incs).unwrap_err();
+        assert!(
+            e.to_string()
+                .ends_with("field `row[1].dtheta_z`: not a finite number: inf"),
+            "{e}"
+        );
+
+        let mut fix = GnssFix {
+            time: 1.0,
+            position: Geodetic::from_degrees(30.0, 114.0, 20.0),
+            sigma_ned: [0.01; 3],
+        };
+        fix.position.height = f64::NAN;
+        let e = write_gnss(&dir.join("gnss.txt"), &[fix]).unwrap_err();
+        assert!(
+            e.to_string()
+                .ends_with("field `row[0].height`: not a finite number: NaN"),
+            "{e}"
+        );
+
+        let mut state = NavState {
+            time: 1.0,
+            position: Geodetic::from_degrees(30.0, 114.0, 20.0),
+            vel_in_ned: Vector3::zeros(),
+            rot_nav_from_body: UnitQuaternion::identity(),
+        };
+        state.time = f64::NEG_INFINITY;
+        let e = write_nav(&dir.join("out.nav"), 0, &[state]).unwrap_err();
+        assert!(
+            e.to_string()
+                .ends_with("field `state[0].time`: not a finite number: -inf"),
+            "{e}"
+        );
+
+        let mut c = parse_config(CONFIG, "k.yaml").unwrap();
+        c.imu_noise.arw_deg_per_sqrt_h[1] = f64::NAN;
+        let e = write_config(&dir.join("k.yaml"), &c).unwrap_err();
+        assert!(matches!(e, IoError::Invalid { .. }), "{e:?}");
+        assert!(
+            e.to_string()
+                .contains("field `imunoise.arw[1]`: not a finite number"),
+            "{e}"
+        );
+
+        for f in ["imu.txt", "gnss.txt", "out.nav", "k.yaml"] {
+            assert!(!dir.join(f).exists(), "{f} was written");
+        }
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            0,
+            "no temporary files left"
+        );
+    }
+
+    fn assert_config_round_trips(c: &KfGinsConfig, dir: &Path) {
+        let path = dir.join("written.yaml");
+        write_config(&path, c).unwrap();
+        let back = read_config(&path).unwrap();
+        let mut expected = c.clone();
+        expected.unknown_keys.clear();
+        assert_eq!(back, expected);
+    }
+
+    #[test]
+    fn config_round_trips_through_write_config() {
+        let dir = temp_files("kfgins-config-write", &[]);
+        // The inline sample (unknown keys are dropped, optional `initbgstd` kept).
+        let c = parse_config(CONFIG, "k.yaml").unwrap();
+        assert!(!c.unknown_keys.is_empty());
+        assert_config_round_trips(&c, &dir);
+        // Every optional key set, awkward numbers and paths.
+        let mut c = c;
+        c.output_path = Some("out dir/# not a comment".to_owned());
+        c.imu_path = "C:\\data\\imu \"A15\".txt".to_owned();
+        c.gnss_path = String::new();
+        c.imu_data_columns = 8;
+        c.imu_data_rate_hz = 0.1 + 0.2;
+        c.end_time_s = Some(459_000.123_456_789_012);
+        c.init_lat_lon_deg_height_m = [-89.999_999_999_999_99, -179.5, -0.0];
+        c.init_accel_bias_mgal = [1e-300, -1e300, 5e-324];
+        c.init_accel_bias_std_mgal = Some([50.0, 0.0, 1e16]);
+        c.init_gyro_scale_std_ppm = Some([300.0; 3]);
+        c.init_accel_scale_std_ppm = Some([1.0 / 3.0; 3]);
+        c.imu_noise.corr_time_h = 2.0f64.sqrt();
+        assert_config_round_trips(&c, &dir);
+        let text = std::fs::read_to_string(dir.join("written.yaml")).unwrap();
+        assert!(
+            text.contains("imupath: 'C:\\data\\imu \"A15\".txt'"),
+            "{text}"
+        );
+        assert!(text.contains("endtime: 459000.123456789\n"), "{text}");
+        // The shared KF-GINS sample.
+        if let Some(path) = shared_file("kf-gins/kf-gins.yaml") {
+            let c = read_config(&path).unwrap();
+            assert_config_round_trips(&c, &dir);
+            let text = std::fs::read_to_string(dir.join("written.yaml")).unwrap();
+            assert!(text.contains("endtime: -1\n"), "{text}");
+            assert!(!text.contains("initbgstd"), "{text}");
+        }
+    }
+
+    #[test]
+    fn write_config_refuses_what_would_not_read_back() {
+        let dir = temp_files("kfgins-config-refuse", &[]);
+        let good = parse_config(CONFIG, "k.yaml").unwrap();
+        type Edit = fn(&mut KfGinsConfig);
+        let cases: [(Edit, &str); 7] = [
+            (|c| c.imu_path = "a\nb".to_owned(), "imupath"),
+            (
+                |c| c.output_path = Some("both \" and '".to_owned()),
+                "outputpath",
+            ),
+            (|c| c.end_time_s = Some(-1.0), "endtime"),
+            (|c| c.end_time_s = Some(c.start_time_s), "endtime"),
+            (|c| c.init_pos_std_ned_m[2] = -1.0, "initposstd[2]"),
+            (|c| c.imu_data_columns = 3, "imudatalen"),
+            (|c| c.imu_data_rate_hz = 0.0, "imudatarate"),
+        ];
+        for (edit, field) in cases {
+            let mut c = good.clone();
+            edit(&mut c);
+            let path = dir.join("k.yaml");
+            match write_config(&path, &c).unwrap_err() {
+                IoError::Invalid { file, field: f, .. } => {
+                    assert_eq!((file, f.as_str()), (path.display().to_string(), field));
+                }
+                other => panic!("expected Invalid, got {other:?}"),
+            }
+            assert!(!path.exists());
+        }
     }
 }
