@@ -17,8 +17,9 @@
 //! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother;
 //! * [`sensors`] — IMU errors by grade and GNSS fixes for simulation (seeded).
 //!
-//! Still to come (issue 4): the AIMS error-state model on top of [`kalman`], the
-//! `orient ins` / `orient simulate` commands.
+//! * [`error_state`] — the AIMS error state (seed eq. 5, Appendix A): layout, `F`, `Φ`, `Q`;
+//! * [`integration`] — the GNSS/INS forward filter (closed loop, lever arm, ZUPT, χ² gate);
+//! * [`smoother`] — the RTS smoother over it and the solution at every epoch.
 //!
 //! ## Conventions
 //!
@@ -27,13 +28,16 @@
 //! * `[v]×` is the skew-symmetric matrix with `[v]× w = v × w`.
 
 pub mod alignment;
+pub mod error_state;
 pub mod euler;
 pub mod geodesy;
+pub mod integration;
 pub mod kalman;
 pub mod mechanization;
 pub mod rotation;
 pub mod sampling;
 pub mod sensors;
+pub mod smoother;
 pub mod tmerc;
 pub mod trajectory;
 

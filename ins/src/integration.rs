@@ -1,0 +1,702 @@
+//! The loosely coupled GNSS/INS filter: strapdown mechanization of the compensated IMU
+//! increments, an error-state Kalman filter ([`crate::error_state`]) with closed-loop feedback,
+//! GNSS position and velocity updates with the lever arm, zero-velocity updates, χ² gating.
+//!
+//! The covariance is propagated in steps of at most [`IntegrationOptions::propagation_interval`]
+//! (default 0.1 s) with `F` averaged over the IMU samples of the step — the structure that keeps
+//! a 21-state filter at 200 Hz cheap: the IMU rate drives only the mechanization and a few 3×3
+//! sums, not the 21×21 covariance. A measurement between two IMU samples splits the increment
+//! in proportion to time, so the update happens at the measurement's own epoch.
+//!
+//! For the smoother the pass keeps, at every update and at least every
+//! [`IntegrationOptions::smoother_interval`] seconds, the predicted and updated covariance, the
+//! transition since the previous kept epoch, and the correction fed back (see
+//! [`crate::smoother`]). Memory: one [`NavState`] (88 bytes) per IMU epoch plus
+//! `3·n²·8` bytes per kept epoch (10.6 kB for n = 21).
+
+use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
+
+use crate::error_state::{
+    discretize, dynamics, DynamicsInputs, GravityNoise, ImuNoise, StateLayout, StateSelection,
+};
+use crate::geodesy::{Ellipsoid, Geodetic};
+use crate::kalman::{KalmanError, KalmanFilter, CHI2_999};
+use crate::mechanization::{mechanize, ImuIncrement, NavState};
+use crate::rotation::skew;
+use crate::sensors::GnssFix;
+
+/// A GNSS velocity of the antenna (NED, m/s) with its σ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GnssVelocity {
+    pub time: f64,
+    pub vel_in_ned: Vector3<f64>,
+    pub sigma_ned: [f64; 3],
+}
+
+/// One aiding measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Measurement {
+    /// Antenna position.
+    Position(GnssFix),
+    /// Antenna velocity.
+    Velocity(GnssVelocity),
+    /// The IMU is at rest: `v = 0` with σ (m/s) per axis.
+    ZeroVelocity { time: f64, sigma: f64 },
+}
+
+impl Measurement {
+    pub fn time(&self) -> f64 {
+        match self {
+            Measurement::Position(f) => f.time,
+            Measurement::Velocity(v) => v.time,
+            Measurement::ZeroVelocity { time, .. } => *time,
+        }
+    }
+
+    pub fn kind(&self) -> MeasurementKind {
+        match self {
+            Measurement::Position(_) => MeasurementKind::Position,
+            Measurement::Velocity(_) => MeasurementKind::Velocity,
+            Measurement::ZeroVelocity { .. } => MeasurementKind::ZeroVelocity,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MeasurementKind {
+    Position,
+    Velocity,
+    ZeroVelocity,
+}
+
+/// The filter's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntegrationOptions {
+    pub ellipsoid: Ellipsoid,
+    pub selection: StateSelection,
+    pub imu_noise: ImuNoise,
+    pub gravity_noise: GravityNoise,
+    /// Nominal antenna position in the body frame (m, forward-right-down).
+    pub lever_arm_in_body: Vector3<f64>,
+    /// σ of the lever arm when it is estimated (m).
+    pub lever_arm_sigma: f64,
+    /// Longest covariance propagation step (s).
+    pub propagation_interval: f64,
+    /// Longest interval between epochs kept for the smoother (s).
+    pub smoother_interval: f64,
+    /// Gate on `νᵀS⁻¹ν`: the 0.999 χ² quantile when true, no gate when false.
+    pub chi2_gate: bool,
+    /// Keep the epochs the smoother needs.
+    pub keep_for_smoother: bool,
+}
+
+impl IntegrationOptions {
+    /// AIMS state, 0.1 s propagation, 1 s smoother epochs, gate on, lever arm not estimated.
+    pub fn new(imu_noise: ImuNoise, lever_arm_in_body: Vector3<f64>) -> Self {
+        Self {
+            ellipsoid: Ellipsoid::WGS84,
+            selection: StateSelection::AIMS,
+            imu_noise,
+            gravity_noise: GravityNoise::NORMAL_GRAVITY,
+            lever_arm_in_body,
+            lever_arm_sigma: 0.05,
+            propagation_interval: 0.1,
+            smoother_interval: 1.0,
+            chi2_gate: true,
+            keep_for_smoother: true,
+        }
+    }
+}
+
+/// The initial navigation state and its σ: position NED (m), velocity NED (m/s), attitude
+/// error about N, E, D (rad). Sensor-error σ come from the noise model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialState {
+    pub state: NavState,
+    pub sigma_pos_ned: Vector3<f64>,
+    pub sigma_vel_ned: Vector3<f64>,
+    pub sigma_att_ned: Vector3<f64>,
+    /// Initial sensor-error estimates (zero if unknown).
+    pub sensors: SensorEstimate,
+}
+
+/// The filter's current estimate of the sensor errors and the other non-navigation states.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorEstimate {
+    /// rad/s.
+    pub gyro_bias: Vector3<f64>,
+    /// m/s².
+    pub accel_bias: Vector3<f64>,
+    pub gyro_scale: Vector3<f64>,
+    pub accel_scale: Vector3<f64>,
+    /// Gravity disturbance added to normal gravity (NED, m/s²).
+    pub gravity_disturbance: Vector3<f64>,
+    pub lever_arm_in_body: Vector3<f64>,
+}
+
+impl SensorEstimate {
+    pub fn zero(lever_arm_in_body: Vector3<f64>) -> Self {
+        Self {
+            gyro_bias: Vector3::zeros(),
+            accel_bias: Vector3::zeros(),
+            gyro_scale: Vector3::zeros(),
+            accel_scale: Vector3::zeros(),
+            gravity_disturbance: Vector3::zeros(),
+            lever_arm_in_body,
+        }
+    }
+
+    /// `Δθ̂ = (Δθ − b̂_g dt) ⊘ (1 + ŝ_g)`, `Δv̂ = (Δv − b̂_a dt) ⊘ (1 + ŝ_a)`.
+    pub fn compensate(&self, raw: &ImuIncrement) -> ImuIncrement {
+        let one = Vector3::repeat(1.0);
+        ImuIncrement {
+            dtheta: (raw.dtheta - self.gyro_bias * raw.dt).component_div(&(one + self.gyro_scale)),
+            dvel: (raw.dvel - self.accel_bias * raw.dt).component_div(&(one + self.accel_scale)),
+            ..*raw
+        }
+    }
+}
+
+/// The navigation part of an error state applied to a state: `r ← r − δr`, `v ← v − δv`,
+/// `C_b^n ← Exp(φ) C_b^n`.
+pub fn correct_navigation(ellipsoid: &Ellipsoid, state: &NavState, dx: &[f64]) -> NavState {
+    let dr = Vector3::new(dx[0], dx[1], dx[2]);
+    let dv = Vector3::new(dx[3], dx[4], dx[5]);
+    let phi = Vector3::new(dx[6], dx[7], dx[8]);
+    NavState {
+        time: state.time,
+        position: state
+            .position
+            .moved(&ellipsoid.geodetic_rate(&state.position, &-dr), 1.0),
+        vel_in_ned: state.vel_in_ned - dv,
+        rot_nav_from_body: UnitQuaternion::from_scaled_axis(phi) * state.rot_nav_from_body,
+    }
+}
+
+/// `a − b` in metres north, east, down at `b`.
+pub fn ned_difference(ellipsoid: &Ellipsoid, a: &Geodetic, b: &Geodetic) -> Vector3<f64> {
+    let d = Vector3::new(a.lat - b.lat, a.lon - b.lon, a.height - b.height);
+    ellipsoid.ned_velocity(b, &d)
+}
+
+/// One epoch kept for the smoother.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptEpoch {
+    pub time: f64,
+    /// Index of the epoch's (corrected) state in [`ForwardPass::states`].
+    pub state_index: usize,
+    /// `P⁻`: before the updates of this epoch.
+    pub predicted: DMatrix<f64>,
+    /// `P⁺`: after them.
+    pub updated: DMatrix<f64>,
+    /// `Φ` from the previous kept epoch.
+    pub transition: DMatrix<f64>,
+    /// The error estimate fed back at this epoch (`None`: no update).
+    pub correction: Option<DVector<f64>>,
+}
+
+/// What one update did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpdateRecord {
+    pub time: f64,
+    pub kind: MeasurementKind,
+    /// `z` (the innovation: predicted − measured, NED).
+    pub innovation: Vector3<f64>,
+    pub mahalanobis2: f64,
+    pub accepted: bool,
+}
+
+/// The result of the forward pass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForwardPass {
+    pub layout: StateLayout,
+    pub ellipsoid: Ellipsoid,
+    /// The corrected nominal state at every IMU epoch and at every measurement epoch between
+    /// IMU samples, in time order.
+    pub states: Vec<NavState>,
+    pub kept: Vec<KeptEpoch>,
+    pub updates: Vec<UpdateRecord>,
+    /// Measurements not used because they fall outside the IMU data.
+    pub outside_imu: usize,
+    pub final_sensors: SensorEstimate,
+    pub final_covariance: DMatrix<f64>,
+}
+
+/// Why the filter cannot run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrationError {
+    #[error("need at least two IMU increments, got {0}")]
+    TooFewIncrements(usize),
+    #[error("IMU increment {index} (t = {time:.6} s) does not advance time")]
+    ImuTimeNotIncreasing { index: usize, time: f64 },
+    #[error("measurement {index} (t = {time:.6} s) is earlier than the one before it")]
+    MeasurementsNotSorted { index: usize, time: f64 },
+    #[error("measurement {index} (t = {time:.6} s) has σ {sigma} ≤ 0 or not finite")]
+    BadSigma { index: usize, time: f64, sigma: f64 },
+    #[error("the initial state is at t = {state:.6} s but the IMU data start at {imu:.6} s")]
+    InitialTime { state: f64, imu: f64 },
+    #[error("non-finite value in {0}")]
+    NotFinite(String),
+    #[error("filter: {0}")]
+    Kalman(#[from] KalmanError),
+}
+
+/// Sums of the quantities `F` depends on over one propagation step.
+#[derive(Debug, Clone, Copy)]
+struct StepSums {
+    duration: f64,
+    rot: Matrix3<f64>,
+    force_ned: Vector3<f64>,
+    rot_diag_force: Matrix3<f64>,
+    rot_diag_rate: Matrix3<f64>,
+}
+
+impl StepSums {
+    fn zero() -> Self {
+        Self {
+            duration: 0.0,
+            rot: Matrix3::zeros(),
+            force_ned: Vector3::zeros(),
+            rot_diag_force: Matrix3::zeros(),
+            rot_diag_rate: Matrix3::zeros(),
+        }
+    }
+
+    /// Adds one compensated increment taken with attitude `rot` (`C_b^n` at its start).
+    fn add(&mut self, rot: &Matrix3<f64>, inc: &ImuIncrement) {
+        self.duration += inc.dt;
+        self.rot += rot * inc.dt;
+        self.force_ned += rot * inc.dvel;
+        self.rot_diag_force += rot * Matrix3::from_diagonal(&inc.dvel);
+        self.rot_diag_rate += rot * Matrix3::from_diagonal(&inc.dtheta);
+    }
+}
+
+/// The running filter (the forward pass is [`run_forward`]).
+struct Filter<'a> {
+    opts: &'a IntegrationOptions,
+    layout: StateLayout,
+    kf: KalmanFilter,
+    state: NavState,
+    sensors: SensorEstimate,
+    sums: StepSums,
+    /// Φ accumulated since the last kept epoch, and that epoch's time.
+    phi_since_kept: DMatrix<f64>,
+    last_kept_time: f64,
+    /// The latest compensated body rate (rad/s), for the velocity lever-arm term.
+    rate_in_body: Vector3<f64>,
+    pass: ForwardPass,
+}
+
+impl<'a> Filter<'a> {
+    fn new(opts: &'a IntegrationOptions, init: &InitialState) -> Self {
+        let layout = StateLayout::new(opts.selection);
+        let n = layout.dim;
+        let mut p0 = DMatrix::zeros(n, n);
+        let g = opts
+            .ellipsoid
+            .normal_gravity(init.state.position.lat, init.state.position.height);
+        let imu = &opts.imu_noise;
+        let mut set = |offset: Option<usize>, sigma: Vector3<f64>| {
+            if let Some(o) = offset {
+                for k in 0..3 {
+                    p0[(o + k, o + k)] = sigma[k] * sigma[k];
+                }
+            }
+        };
+        set(Some(layout.pos), init.sigma_pos_ned);
+        set(Some(layout.vel), init.sigma_vel_ned);
+        set(Some(layout.att), init.sigma_att_ned);
+        set(Some(layout.gyro_bias), imu.gyro_bias);
+        set(Some(layout.accel_bias), imu.accel_bias);
+        set(layout.accel_scale, imu.accel_scale);
+        set(layout.gyro_scale, imu.gyro_scale);
+        set(layout.gravity, opts.gravity_noise.sigma(g));
+        set(layout.lever_arm, Vector3::repeat(opts.lever_arm_sigma));
+        let mut sensors = init.sensors;
+        sensors.lever_arm_in_body = opts.lever_arm_in_body;
+        Self {
+            opts,
+            layout,
+            kf: KalmanFilter {
+                x: DVector::zeros(n),
+                p: p0.clone(),
+            },
+            state: init.state,
+            sensors,
+            sums: StepSums::zero(),
+            phi_since_kept: DMatrix::identity(n, n),
+            last_kept_time: init.state.time,
+            rate_in_body: Vector3::zeros(),
+            pass: ForwardPass {
+                layout,
+                ellipsoid: opts.ellipsoid,
+                states: vec![init.state],
+                kept: vec![KeptEpoch {
+                    time: init.state.time,
+                    state_index: 0,
+                    predicted: p0.clone(),
+                    updated: p0.clone(),
+                    transition: DMatrix::identity(n, n),
+                    correction: None,
+                }],
+                updates: Vec::new(),
+                outside_imu: 0,
+                final_sensors: sensors,
+                final_covariance: p0,
+            },
+        }
+    }
+
+    /// Mechanizes one raw increment (compensated here) and adds it to the step sums.
+    fn advance(&mut self, prev: &ImuIncrement, raw: &ImuIncrement) -> ImuIncrement {
+        let cur = self.sensors.compensate(raw);
+        let rot = self
+            .state
+            .rot_nav_from_body
+            .to_rotation_matrix()
+            .into_inner();
+        self.sums.add(&rot, &cur);
+        let mut next = mechanize(&self.opts.ellipsoid, &self.state, prev, &cur);
+        next.vel_in_ned += self.sensors.gravity_disturbance * cur.dt;
+        self.state = next;
+        if cur.dt > 0.0 {
+            self.rate_in_body = cur.dtheta / cur.dt;
+        }
+        cur
+    }
+
+    /// Propagates the covariance over the summed step (no-op for an empty step) and decays the
+    /// Gauss–Markov estimates.
+    fn propagate(&mut self) {
+        let t = self.sums.duration;
+        if t <= 0.0 {
+            return;
+        }
+        let s = &self.sums;
+        let inputs = DynamicsInputs {
+            position: self.state.position,
+            vel_in_ned: self.state.vel_in_ned,
+            rot_nav_from_body: s.rot / t,
+            force_in_ned: s.force_ned / t,
+            rot_diag_force: s.rot_diag_force / t,
+            rot_diag_rate: s.rot_diag_rate / t,
+        };
+        let o = self.opts;
+        let (f, q) = dynamics(
+            &o.ellipsoid,
+            &self.layout,
+            &o.imu_noise,
+            &o.gravity_noise,
+            &inputs,
+        );
+        let (phi, qd) = discretize(&self.layout, &f, &q, &inputs.rot_nav_from_body, t);
+        self.kf.p = &phi * &self.kf.p * phi.transpose() + qd;
+        self.kf.p = (&self.kf.p + self.kf.p.transpose()) * 0.5;
+        if o.keep_for_smoother {
+            self.phi_since_kept = &phi * &self.phi_since_kept;
+        }
+        let decay_imu = (-t / o.imu_noise.correlation_time).exp();
+        self.sensors.gyro_bias *= decay_imu;
+        self.sensors.accel_bias *= decay_imu;
+        self.sensors.gyro_scale *= decay_imu;
+        self.sensors.accel_scale *= decay_imu;
+        if let Some(g) = self.layout.gravity {
+            self.sensors.gravity_disturbance *= (f[(g, g)] * t).exp();
+        }
+        self.sums = StepSums::zero();
+    }
+
+    /// The measurement model `(z, H, R)` of one measurement at the current state.
+    fn model(&self, m: &Measurement) -> (Vector3<f64>, DMatrix<f64>, Vector3<f64>) {
+        let (e, l) = (&self.opts.ellipsoid, &self.layout);
+        let mut h = DMatrix::zeros(3, l.dim);
+        let rot = self
+            .state
+            .rot_nav_from_body
+            .to_rotation_matrix()
+            .into_inner();
+        let lever = self.sensors.lever_arm_in_body;
+        let lever_ned = rot * lever;
+        match m {
+            Measurement::Position(fix) => {
+                let antenna = self
+                    .state
+                    .position
+                    .moved(&e.geodetic_rate(&self.state.position, &lever_ned), 1.0);
+                let z = ned_difference(e, &antenna, &fix.position);
+                h.fixed_view_mut::<3, 3>(0, l.pos)
+                    .copy_from(&Matrix3::identity());
+                h.fixed_view_mut::<3, 3>(0, l.att)
+                    .copy_from(&skew(&lever_ned));
+                if let Some(o) = l.lever_arm {
+                    h.fixed_view_mut::<3, 3>(0, o).copy_from(&rot);
+                }
+                (z, h, Vector3::from(fix.sigma_ned).map(|s| s * s))
+            }
+            Measurement::Velocity(gv) => {
+                let pos = &self.state.position;
+                let w_in = e.earth_rate_in_ned(pos.lat)
+                    + e.transport_rate_in_ned(pos.lat, pos.height, &self.state.vel_in_ned);
+                let omega = self.rate_in_body;
+                let lever_vel = rot * omega.cross(&lever) - w_in.cross(&lever_ned);
+                let z = self.state.vel_in_ned + lever_vel - gv.vel_in_ned;
+                h.fixed_view_mut::<3, 3>(0, l.vel)
+                    .copy_from(&Matrix3::identity());
+                h.fixed_view_mut::<3, 3>(0, l.att)
+                    .copy_from(&skew(&(rot * omega.cross(&lever))));
+                let c_lx = -rot * skew(&lever);
+                h.fixed_view_mut::<3, 3>(0, l.gyro_bias).copy_from(&c_lx);
+                if let Some(o) = l.gyro_scale {
+                    h.fixed_view_mut::<3, 3>(0, o)
+                        .copy_from(&(c_lx * Matrix3::from_diagonal(&omega)));
+                }
+                if let Some(o) = l.lever_arm {
+                    h.fixed_view_mut::<3, 3>(0, o)
+                        .copy_from(&(rot * skew(&omega) - skew(&w_in) * rot));
+                }
+                (z, h, Vector3::from(gv.sigma_ned).map(|s| s * s))
+            }
+            Measurement::ZeroVelocity { sigma, .. } => {
+                h.fixed_view_mut::<3, 3>(0, l.vel)
+                    .copy_from(&Matrix3::identity());
+                (self.state.vel_in_ned, h, Vector3::repeat(sigma * sigma))
+            }
+        }
+    }
+
+    /// One update at the current epoch, fed back into the nominal state.
+    fn update(&mut self, m: &Measurement) -> Result<Option<DVector<f64>>, IntegrationError> {
+        let (z, h, r) = self.model(m);
+        let gate = if self.opts.chi2_gate {
+            CHI2_999[2]
+        } else {
+            f64::INFINITY
+        };
+        self.kf.x.fill(0.0);
+        let out = self.kf.update(
+            &DVector::from_column_slice(z.as_slice()),
+            &h,
+            &DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice())),
+            gate,
+        )?;
+        self.pass.updates.push(UpdateRecord {
+            time: m.time(),
+            kind: m.kind(),
+            innovation: z,
+            mahalanobis2: out.mahalanobis2,
+            accepted: out.accepted,
+        });
+        if !out.accepted {
+            return Ok(None);
+        }
+        let dx = std::mem::replace(&mut self.kf.x, DVector::zeros(self.layout.dim));
+        if dx.iter().any(|v| !v.is_finite()) {
+            return Err(IntegrationError::NotFinite(format!(
+                "the correction at t = {:.6} s",
+                m.time()
+            )));
+        }
+        self.feed_back(&dx);
+        Ok(Some(dx))
+    }
+
+    /// Moves an error estimate into the nominal state and sensor estimates.
+    fn feed_back(&mut self, dx: &DVector<f64>) {
+        let l = self.layout;
+        self.state = correct_navigation(&self.opts.ellipsoid, &self.state, dx.as_slice());
+        let block = |o: usize| Vector3::new(dx[o], dx[o + 1], dx[o + 2]);
+        self.sensors.gyro_bias += block(l.gyro_bias);
+        self.sensors.accel_bias += block(l.accel_bias);
+        if let Some(o) = l.gyro_scale {
+            self.sensors.gyro_scale += block(o);
+        }
+        if let Some(o) = l.accel_scale {
+            self.sensors.accel_scale += block(o);
+        }
+        if let Some(o) = l.gravity {
+            self.sensors.gravity_disturbance -= block(o);
+        }
+        if let Some(o) = l.lever_arm {
+            self.sensors.lever_arm_in_body -= block(o);
+        }
+    }
+
+    /// Propagates to the current time, applies all measurements `ms` (at this epoch) and keeps
+    /// the epoch for the smoother.
+    fn epoch_with_updates(&mut self, ms: &[Measurement]) -> Result<(), IntegrationError> {
+        self.propagate();
+        let predicted = self.kf.p.clone();
+        let mut total: Option<DVector<f64>> = None;
+        for m in ms {
+            if let Some(dx) = self.update(m)? {
+                total = Some(match total {
+                    Some(t) => t + dx,
+                    None => dx,
+                });
+            }
+        }
+        self.pass.states.push(self.state);
+        self.keep(predicted, total);
+        Ok(())
+    }
+
+    fn keep(&mut self, predicted: DMatrix<f64>, correction: Option<DVector<f64>>) {
+        if !self.opts.keep_for_smoother {
+            return;
+        }
+        let n = self.layout.dim;
+        self.pass.kept.push(KeptEpoch {
+            time: self.state.time,
+            state_index: self.pass.states.len() - 1,
+            predicted,
+            updated: self.kf.p.clone(),
+            transition: std::mem::replace(&mut self.phi_since_kept, DMatrix::identity(n, n)),
+            correction,
+        });
+        self.last_kept_time = self.state.time;
+    }
+}
+
+/// Time tolerance for a measurement to count as "at" an IMU epoch (s).
+const EPOCH_TOLERANCE: f64 = 1e-6;
+
+fn check_inputs(
+    imu: &[ImuIncrement],
+    measurements: &[Measurement],
+) -> Result<(), IntegrationError> {
+    if imu.len() < 2 {
+        return Err(IntegrationError::TooFewIncrements(imu.len()));
+    }
+    for (index, w) in imu.windows(2).enumerate() {
+        let bad = w[1].time <= w[0].time;
+        let finite = w[1]
+            .dtheta
+            .iter()
+            .chain(w[1].dvel.iter())
+            .all(|v| v.is_finite());
+        if bad || !w[1].time.is_finite() {
+            return Err(IntegrationError::ImuTimeNotIncreasing {
+                index: index + 1,
+                time: w[1].time,
+            });
+        }
+        if !finite {
+            return Err(IntegrationError::NotFinite(format!(
+                "IMU increment {} (t = {:.6} s)",
+                index + 1,
+                w[1].time
+            )));
+        }
+    }
+    for (index, m) in measurements.iter().enumerate() {
+        let time = m.time();
+        if index > 0 && time < measurements[index - 1].time() {
+            return Err(IntegrationError::MeasurementsNotSorted { index, time });
+        }
+        let sigmas: Vec<f64> = match m {
+            Measurement::Position(f) => f.sigma_ned.to_vec(),
+            Measurement::Velocity(v) => v.sigma_ned.to_vec(),
+            Measurement::ZeroVelocity { sigma, .. } => vec![*sigma],
+        };
+        if let Some(&sigma) = sigmas.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
+            return Err(IntegrationError::BadSigma { index, time, sigma });
+        }
+    }
+    Ok(())
+}
+
+/// The forward pass over `imu` (raw increments; `imu[0]` only marks the start time, its
+/// increments are the "previous interval" of the first step) with time-sorted `measurements`.
+/// `init.state.time` must equal `imu[0].time`.
+pub fn run_forward(
+    opts: &IntegrationOptions,
+    init: &InitialState,
+    imu: &[ImuIncrement],
+    measurements: &[Measurement],
+) -> Result<ForwardPass, IntegrationError> {
+    check_inputs(imu, measurements)?;
+    if (init.state.time - imu[0].time).abs() > EPOCH_TOLERANCE {
+        return Err(IntegrationError::InitialTime {
+            state: init.state.time,
+            imu: imu[0].time,
+        });
+    }
+    let mut filter = Filter::new(opts, init);
+    let end = imu[imu.len() - 1].time;
+    let mut next_m = measurements
+        .iter()
+        .position(|m| m.time() > imu[0].time + EPOCH_TOLERANCE)
+        .unwrap_or(measurements.len());
+    filter.pass.outside_imu = next_m
+        + measurements
+            .iter()
+            .filter(|m| m.time() > end + EPOCH_TOLERANCE)
+            .count();
+    let mut prev = filter.sensors.compensate(&imu[0]);
+    for raw in &imu[1..] {
+        let mut raw = *raw;
+        // Measurements strictly inside the interval: split the increment at each.
+        while next_m < measurements.len()
+            && measurements[next_m].time() < raw.time - EPOCH_TOLERANCE
+        {
+            let tm = measurements[next_m].time();
+            let start = raw.time - raw.dt;
+            let fraction = ((tm - start) / raw.dt).clamp(0.0, 1.0);
+            let first = ImuIncrement {
+                time: tm,
+                dt: tm - start,
+                dtheta: raw.dtheta * fraction,
+                dvel: raw.dvel * fraction,
+            };
+            raw = ImuIncrement {
+                time: raw.time,
+                dt: raw.time - tm,
+                dtheta: raw.dtheta * (1.0 - fraction),
+                dvel: raw.dvel * (1.0 - fraction),
+            };
+            prev = filter.advance(&prev, &first);
+            let count = same_epoch(measurements, next_m, tm);
+            filter.epoch_with_updates(&measurements[next_m..next_m + count])?;
+            next_m += count;
+        }
+        prev = filter.advance(&prev, &raw);
+        let t = filter.state.time;
+        if next_m < measurements.len() && (measurements[next_m].time() - t).abs() <= EPOCH_TOLERANCE
+        {
+            let count = same_epoch(measurements, next_m, measurements[next_m].time());
+            filter.epoch_with_updates(&measurements[next_m..next_m + count])?;
+            next_m += count;
+            continue;
+        }
+        if filter.sums.duration >= opts.propagation_interval - EPOCH_TOLERANCE {
+            filter.propagate();
+            if opts.keep_for_smoother
+                && t - filter.last_kept_time >= opts.smoother_interval - EPOCH_TOLERANCE
+            {
+                let p = filter.kf.p.clone();
+                filter.pass.states.push(filter.state);
+                filter.keep(p, None);
+                continue;
+            }
+        }
+        filter.pass.states.push(filter.state);
+    }
+    // Close the last step so the final covariance belongs to the final state.
+    if filter.sums.duration > 0.0 {
+        filter.propagate();
+        let p = filter.kf.p.clone();
+        filter.keep(p, None);
+    }
+    filter.pass.final_sensors = filter.sensors;
+    filter.pass.final_covariance = filter.kf.p.clone();
+    Ok(filter.pass)
+}
+
+/// The number of measurements from `start` on that share the epoch `time`.
+fn same_epoch(measurements: &[Measurement], start: usize, time: f64) -> usize {
+    measurements[start..]
+        .iter()
+        .take_while(|m| (m.time() - time).abs() <= EPOCH_TOLERANCE)
+        .count()
+}
