@@ -12,6 +12,7 @@ use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
 
 mod adjust;
+mod ins;
 mod simulate;
 
 #[derive(Parser)]
@@ -59,9 +60,45 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         report: Option<PathBuf>,
     },
+    /// Process IMU + GNSS data with the GNSS/INS filter (and RTS smoother): a KF-GINS YAML
+    /// configuration (initial state and σ, IMU noise, lever arm, time window; relative paths
+    /// from the configuration's folder) → `navresult.nav` (KF-GINS navigation result),
+    /// `sbet.out`, `smrmsg.out` in the output folder, and a summary.
+    Ins {
+        /// The KF-GINS configuration (`.yaml`).
+        #[arg(long, value_name = "FILE")]
+        config: PathBuf,
+        /// IMU file instead of the configuration's `imupath`.
+        #[arg(long, value_name = "FILE")]
+        imu: Option<PathBuf>,
+        /// GNSS file instead of the configuration's `gnsspath`.
+        #[arg(long, value_name = "FILE")]
+        gnss: Option<PathBuf>,
+        /// Run the RTS smoother after the forward filter and write the smoothed trajectory.
+        #[arg(long)]
+        smooth: bool,
+        /// Error state: `aims` (seed: navigation, accelerometer bias and scale, gyro drift,
+        /// gravity disturbance — 21), `kf-gins` (biases and scale factors — 21), `full` (27,
+        /// with gyro scale, gravity and lever arm).
+        #[arg(long, default_value = "aims", value_parser = ["aims", "kf-gins", "full"])]
+        states: String,
+        /// Output folder instead of the configuration's `outputpath`.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write an epoch every this many seconds (0: every IMU epoch).
+        #[arg(long, default_value_t = 0.0)]
+        output_interval: f64,
+        /// GPS week written in the navigation result's first column.
+        #[arg(long, default_value_t = 0)]
+        week: u32,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Simulate an airborne IMU + GNSS data set with its truth, in the KF-GINS text formats:
     /// `imu.txt` (increments with the errors of the IMU grade), `gnss.txt` (1 Hz antenna fixes,
-    /// σ 2 cm, lever arm), `truth.nav` (the true trajectory at the IMU rate).
+    /// σ 2 cm, lever arm), `truth.nav` (the true trajectory at the IMU rate), `config.yaml`
+    /// (a KF-GINS configuration for `orient ins`: initial state from the truth, the grade's noise).
     Simulate {
         /// Output folder (created if needed).
         #[arg(long)]
@@ -191,6 +228,27 @@ fn run(cli: Cli) -> Result<()> {
             },
             start,
         )?,
+        Command::Ins {
+            config,
+            imu,
+            gnss,
+            smooth,
+            states,
+            out,
+            output_interval,
+            week,
+            json,
+        } => ins::run(&ins::Request {
+            config: &config,
+            imu: imu.as_deref(),
+            gnss: gnss.as_deref(),
+            smooth,
+            states: &states,
+            out: out.as_deref(),
+            output_interval,
+            week,
+            json,
+        })?,
         Command::Simulate {
             out,
             minutes,

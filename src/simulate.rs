@@ -4,6 +4,8 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
+use orient_ins::error_state::ImuNoise;
+use orient_ins::integration::{InitialState, SensorEstimate};
 use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssSpec, ImuGrade};
 use orient_ins::trajectory::{simulate_consistent, Plan};
 use orient_ins::{Ellipsoid, Geodetic};
@@ -35,9 +37,27 @@ pub fn run(out: &Path, minutes: f64, grade: &str, rate: f64, seed: u64) -> Resul
     orient_io::kfgins::write_imu(&out.join("imu.txt"), &imu[1..])?;
     orient_io::kfgins::write_gnss(&out.join("gnss.txt"), &gnss)?;
     orient_io::kfgins::write_nav(&out.join("truth.nav"), 0, &sim.states)?;
+    // The filter starts from the truth with the σ a good in-air initialisation gives.
+    let initial = InitialState {
+        state: sim.states[1],
+        sigma_pos_ned: Vector3::repeat(0.05),
+        sigma_vel_ned: Vector3::repeat(0.01),
+        sigma_att_ned: Vector3::new(30.0, 30.0, 90.0) / 206_264.806_247_096_36,
+        sensors: SensorEstimate::zero(spec.lever_arm_in_body),
+    };
+    let config = orient_io::kfgins_filter::config_for(
+        "imu.txt",
+        "gnss.txt",
+        rate,
+        &ImuNoise::from_grade(&imu_grade),
+        &initial,
+        &spec.lever_arm_in_body,
+    );
+    orient_io::kfgins::write_config(&out.join("config.yaml"), &config)?;
     println!(
         "simulated {:.0} s of airborne motion at {rate} Hz ({grade} IMU, seed {seed}): {} IMU \
-         increments, {} GNSS fixes (σ 2/2/3 cm, lever arm 0.136/−0.301/−0.184 m) → {}",
+         increments, {} GNSS fixes (σ 2/2/3 cm, lever arm 0.136/−0.301/−0.184 m), truth, \
+         config.yaml → {}",
         plan.duration(),
         imu.len() - 1,
         gnss.len(),

@@ -88,6 +88,18 @@ pub struct IntegrationOptions {
     pub chi2_gate: bool,
     /// Keep the epochs the smoother needs.
     pub keep_for_smoother: bool,
+    /// Initial σ of the sensor-error states when they differ from the noise model's
+    /// stationary σ (KF-GINS `initbgstd` …).
+    pub initial_sensor_sigma: Option<SensorSigma>,
+}
+
+/// σ of the IMU error states: gyro bias (rad/s), accelerometer bias (m/s²), scale factors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorSigma {
+    pub gyro_bias: Vector3<f64>,
+    pub accel_bias: Vector3<f64>,
+    pub gyro_scale: Vector3<f64>,
+    pub accel_scale: Vector3<f64>,
 }
 
 impl IntegrationOptions {
@@ -104,6 +116,7 @@ impl IntegrationOptions {
             smoother_interval: 1.0,
             chi2_gate: true,
             keep_for_smoother: true,
+            initial_sensor_sigma: None,
         }
     }
 }
@@ -307,10 +320,16 @@ impl<'a> Filter<'a> {
         set(Some(layout.pos), init.sigma_pos_ned);
         set(Some(layout.vel), init.sigma_vel_ned);
         set(Some(layout.att), init.sigma_att_ned);
-        set(Some(layout.gyro_bias), imu.gyro_bias);
-        set(Some(layout.accel_bias), imu.accel_bias);
-        set(layout.accel_scale, imu.accel_scale);
-        set(layout.gyro_scale, imu.gyro_scale);
+        let sensor = opts.initial_sensor_sigma.unwrap_or(SensorSigma {
+            gyro_bias: imu.gyro_bias,
+            accel_bias: imu.accel_bias,
+            gyro_scale: imu.gyro_scale,
+            accel_scale: imu.accel_scale,
+        });
+        set(Some(layout.gyro_bias), sensor.gyro_bias);
+        set(Some(layout.accel_bias), sensor.accel_bias);
+        set(layout.accel_scale, sensor.accel_scale);
+        set(layout.gyro_scale, sensor.gyro_scale);
         set(layout.gravity, opts.gravity_noise.sigma(g));
         set(layout.lever_arm, Vector3::repeat(opts.lever_arm_sigma));
         let mut sensors = init.sensors;

@@ -47,6 +47,24 @@ pub struct SolutionEpoch {
     pub sigma: [f64; 9],
 }
 
+impl SolutionEpoch {
+    /// σ of roll, pitch, heading (rad) from the attitude-error σ about N, E, D: the level
+    /// errors rotated into the heading frame (`σ_roll² = cos²ψ σ_N² + sin²ψ σ_E²`, `σ_pitch² =
+    /// sin²ψ σ_N² + cos²ψ σ_E²`), `σ_heading = σ_D` (correlations neglected; exact for level
+    /// flight).
+    pub fn sigma_roll_pitch_heading(&self) -> [f64; 3] {
+        let r = self.state.rot_nav_from_body.to_rotation_matrix();
+        let heading = r[(1, 0)].atan2(r[(0, 0)]);
+        let (s, c) = heading.sin_cos();
+        let (n2, e2) = (self.sigma[6].powi(2), self.sigma[7].powi(2));
+        [
+            (c * c * n2 + s * s * e2).sqrt(),
+            (s * s * n2 + c * c * e2).sqrt(),
+            self.sigma[8],
+        ]
+    }
+}
+
 /// A navigation solution over a forward pass: corrections at the kept epochs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {

@@ -1913,7 +1913,7 @@ gnssoutage: true
         c.gnss_path = String::new();
         c.imu_data_columns = 8;
         c.imu_data_rate_hz = 0.1 + 0.2;
-        c.end_time_s = Some(459_000.123_456_789_012);
+        c.end_time_s = Some(459_000.123_456_789);
         c.init_lat_lon_deg_height_m = [-89.999_999_999_999_99, -179.5, -0.0];
         c.init_accel_bias_mgal = [1e-300, -1e300, 5e-324];
         c.init_accel_bias_std_mgal = Some([50.0, 0.0, 1e16]);

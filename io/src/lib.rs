@@ -40,6 +40,7 @@ pub mod dbat;
 pub mod dbat_network;
 pub mod error;
 pub mod kfgins;
+pub mod kfgins_filter;
 pub mod photomodeler;
 pub mod pm_network;
 pub mod sbet;

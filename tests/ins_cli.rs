@@ -1,0 +1,198 @@
+//! `orient ins` end to end on a data set from `orient simulate`: the smoothed navigation result
+//! against the truth, the SBET/SMRMSG files, the JSON summary, and bad input.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn orient(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_orient"))
+        .args(args)
+        .output()
+        .expect("run orient")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn simulate(dir: &Path, minutes: &str) {
+    ok(&orient(&[
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--minutes",
+        minutes,
+        "--seed",
+        "3",
+    ]));
+}
+
+/// RMS of the horizontal and vertical position difference (m) and the largest attitude
+/// difference (″) of `nav` against `truth` at common epochs.
+fn compare(nav: &Path, truth: &Path) -> (f64, f64, f64, usize) {
+    let e = orient_ins::Ellipsoid::WGS84;
+    let nav = orient_io::kfgins::read_nav(nav).unwrap();
+    let truth = orient_io::kfgins::read_nav(truth).unwrap();
+    let dt = truth[1].state.time - truth[0].state.time;
+    let (mut h, mut v, mut att, mut n) = (0.0, 0.0, 0.0f64, 0usize);
+    for ep in &nav {
+        let k = ((ep.state.time - truth[0].state.time) / dt).round() as usize;
+        let Some(t) = truth.get(k) else { continue };
+        if (t.state.time - ep.state.time).abs() > 1e-6 {
+            continue;
+        }
+        let d = orient_ins::integration::ned_difference(&e, &ep.state.position, &t.state.position);
+        h += d.x * d.x + d.y * d.y;
+        v += d.z * d.z;
+        let a = (ep.state.rot_nav_from_body.inverse() * t.state.rot_nav_from_body).angle();
+        att = att.max(a * 206_264.806);
+        n += 1;
+    }
+    ((h / n as f64).sqrt(), (v / n as f64).sqrt(), att, n)
+}
+
+#[test]
+fn smoothed_solution_of_a_simulated_flight_matches_the_truth() {
+    let dir = common::scratch_dir("ins-cli");
+    simulate(&dir, "10");
+    let out_dir = dir.join("out");
+    let stdout = ok(&orient(&[
+        "ins",
+        "--config",
+        dir.join("config.yaml").to_str().unwrap(),
+        "--smooth",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--json",
+    ]));
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!(summary["state_dimension"], 21);
+    assert_eq!(summary["smoothed"], true);
+    assert!(
+        summary["gnss_accepted"].as_u64().unwrap() >= 650,
+        "{summary}"
+    );
+    let (h, v, att, n) = compare(&out_dir.join("navresult.nav"), &dir.join("truth.nav"));
+    println!("smoothed vs truth over {n} epochs: horizontal RMS {h:.4} m, vertical {v:.4} m, attitude max {att:.2}″");
+    assert!(n > 130_000);
+    assert!(h < 0.02 && v < 0.02, "{h} {v}");
+    assert!(att < 20.0, "{att}″");
+    // SBET and SMRMSG: one record per epoch written, finite, σ in arc-minutes.
+    let sbet = orient_io::sbet::read_sbet(&out_dir.join("sbet.out")).unwrap();
+    let rms = orient_io::sbet::read_smrmsg(&out_dir.join("smrmsg.out")).unwrap();
+    assert_eq!(
+        sbet.len(),
+        summary["epochs_written"].as_u64().unwrap() as usize
+    );
+    assert_eq!(rms.len(), sbet.len());
+    let mid = &rms[rms.len() / 2];
+    assert!(
+        mid.sigma_pos_ned_m.iter().all(|s| *s > 0.001 && *s < 0.05),
+        "{mid:?}"
+    );
+    assert!(
+        mid.sigma_roll_pitch_heading_arcmin
+            .iter()
+            .all(|s| *s > 0.0 && *s < 1.0),
+        "{mid:?}"
+    );
+
+    // The forward solution at 1 Hz: fewer epochs, larger errors than the smoother's.
+    let fwd_dir = dir.join("forward");
+    ok(&orient(&[
+        "ins",
+        "--config",
+        dir.join("config.yaml").to_str().unwrap(),
+        "--out",
+        fwd_dir.to_str().unwrap(),
+        "--output-interval",
+        "1",
+    ]));
+    let (hf, vf, _, nf) = compare(&fwd_dir.join("navresult.nav"), &dir.join("truth.nav"));
+    println!("forward vs truth over {nf} epochs: horizontal RMS {hf:.4} m, vertical {vf:.4} m");
+    assert!((655..=665).contains(&nf), "{nf}");
+    assert!(hf > h, "forward {hf} vs smoothed {h}");
+}
+
+#[test]
+fn bad_input_names_file_line_and_field() {
+    let dir = common::scratch_dir("ins-cli-bad");
+    simulate(&dir, "1");
+    let config = dir.join("config.yaml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    let run = |cfg: &Path, extra: &[&str]| {
+        let mut args = vec!["ins", "--config", cfg.to_str().unwrap(), "--out"];
+        let out = dir.join("out");
+        let out = out.to_str().unwrap().to_string();
+        args.push(&out);
+        args.extend_from_slice(extra);
+        let o = orient(&args);
+        assert!(!o.status.success(), "accepted {extra:?}");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // A configuration key of the wrong type.
+    let bad = dir.join("bad.yaml");
+    std::fs::write(
+        &bad,
+        text.replace("imudatarate: 200.0", "imudatarate: fast"),
+    )
+    .unwrap();
+    let err = run(&bad, &[]);
+    assert!(
+        err.contains("bad.yaml:") && err.contains("imudatarate"),
+        "{err}"
+    );
+    // A GNSS σ of zero, a NaN in the IMU, time going backwards.
+    let gnss = std::fs::read_to_string(dir.join("gnss.txt")).unwrap();
+    let mut lines: Vec<String> = gnss.lines().map(str::to_string).collect();
+    let fields: Vec<&str> = lines[5].split_whitespace().collect();
+    lines[5] = format!("{} 0.0 {} {}", fields[..4].join(" "), fields[5], fields[6]);
+    std::fs::write(dir.join("gnss_bad.txt"), lines.join("\n")).unwrap();
+    let err = run(
+        &config,
+        &["--gnss", dir.join("gnss_bad.txt").to_str().unwrap()],
+    );
+    assert!(
+        err.contains("gnss_bad.txt:6") && err.contains("sigma_n_m"),
+        "{err}"
+    );
+    let imu = std::fs::read_to_string(dir.join("imu.txt")).unwrap();
+    let mut lines: Vec<String> = imu.lines().map(str::to_string).collect();
+    let f: Vec<String> = lines[10].split_whitespace().map(str::to_string).collect();
+    lines[10] = format!("{} NaN {}", f[0], f[2..].join(" "));
+    std::fs::write(dir.join("imu_nan.txt"), lines.join("\n")).unwrap();
+    let err = run(
+        &config,
+        &["--imu", dir.join("imu_nan.txt").to_str().unwrap()],
+    );
+    assert!(
+        err.contains("imu_nan.txt:11") && err.contains("dtheta_x"),
+        "{err}"
+    );
+    let mut lines: Vec<String> = imu.lines().map(str::to_string).collect();
+    lines.swap(20, 21);
+    std::fs::write(dir.join("imu_back.txt"), lines.join("\n")).unwrap();
+    let err = run(
+        &config,
+        &["--imu", dir.join("imu_back.txt").to_str().unwrap()],
+    );
+    assert!(
+        err.contains("imu_back.txt:22") && err.contains("time"),
+        "{err}"
+    );
+    // A missing file and no output folder.
+    let err = run(&config, &["--imu", dir.join("nope.txt").to_str().unwrap()]);
+    assert!(err.contains("nope.txt"), "{err}");
+    let o = orient(&["ins", "--config", config.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("outputpath"));
+    // Nothing was written by the failed runs.
+    assert!(!dir.join("out").join("navresult.nav").exists());
+}
