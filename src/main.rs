@@ -95,7 +95,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Simulate an airborne IMU + GNSS data set with its truth, in the KF-GINS text formats:
+    /// Simulate an airborne or land-vehicle IMU + GNSS data set with its truth, in the KF-GINS text formats:
     /// `imu.txt` (increments with the errors of the IMU grade), `gnss.txt` (1 Hz antenna fixes,
     /// σ 2 cm, lever arm), `truth.nav` (the true trajectory at the IMU rate), `config.yaml`
     /// (a KF-GINS configuration for `orient ins`: initial state from the truth, the grade's noise).
@@ -103,7 +103,11 @@ enum Command {
         /// Output folder (created if needed).
         #[arg(long)]
         out: PathBuf,
-        /// Flight length in minutes (lines, turns, climbs).
+        /// `airborne`: lines, 180° turns, climbs at 70–75 m/s; `land`: a mobile-mapping van
+        /// (straights, 90° curves, 20 s stops, no banking).
+        #[arg(long, default_value = "airborne", value_parser = ["airborne", "land"])]
+        plan: String,
+        /// Length in minutes.
         #[arg(long, default_value_t = 10.0)]
         minutes: f64,
         /// IMU grade.
@@ -251,11 +255,12 @@ fn run(cli: Cli) -> Result<()> {
         })?,
         Command::Simulate {
             out,
+            plan,
             minutes,
             grade,
             rate,
             seed,
-        } => simulate::run(&out, minutes, &grade, rate, seed)?,
+        } => simulate::run(&out, &plan, minutes, &grade, rate, seed)?,
         Command::Bal {
             file,
             solver,

@@ -10,7 +10,7 @@ use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssSpec, ImuGrade};
 use orient_ins::trajectory::{simulate_consistent, Plan};
 use orient_ins::{Ellipsoid, Geodetic};
 
-pub fn run(out: &Path, minutes: f64, grade: &str, rate: f64, seed: u64) -> Result<()> {
+pub fn run(out: &Path, plan: &str, minutes: f64, grade: &str, rate: f64, seed: u64) -> Result<()> {
     if !(minutes > 0.0 && minutes <= 24.0 * 60.0) {
         bail!("--minutes must lie in (0, 1440], got {minutes}");
     }
@@ -24,7 +24,17 @@ pub fn run(out: &Path, minutes: f64, grade: &str, rate: f64, seed: u64) -> Resul
     };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let e = Ellipsoid::WGS84;
-    let plan = Plan::airborne_block(Geodetic::from_degrees(40.0, -83.0, 300.0), 0.3, minutes);
+    let plan = match plan {
+        "airborne" => {
+            Plan::airborne_block(Geodetic::from_degrees(40.0, -83.0, 300.0), 0.3, minutes)
+        }
+        _ => Plan::land_van(Geodetic::from_degrees(30.5, 114.4, 20.0), 0.3, minutes),
+    };
+    let kind = if plan.coordinated_turns {
+        "airborne"
+    } else {
+        "land-vehicle"
+    };
     let sim = simulate_consistent(&e, &plan, rate);
     let (imu, _) = corrupt_imu(&sim.increments, &imu_grade, seed);
     let spec = GnssSpec {
@@ -55,7 +65,7 @@ pub fn run(out: &Path, minutes: f64, grade: &str, rate: f64, seed: u64) -> Resul
     );
     orient_io::kfgins::write_config(&out.join("config.yaml"), &config)?;
     println!(
-        "simulated {:.0} s of airborne motion at {rate} Hz ({grade} IMU, seed {seed}): {} IMU \
+        "simulated {:.0} s of {kind} motion at {rate} Hz ({grade} IMU, seed {seed}): {} IMU \
          increments, {} GNSS fixes (σ 2/2/3 cm, lever arm 0.136/−0.301/−0.184 m), truth, \
          config.yaml → {}",
         plan.duration(),

@@ -95,6 +95,39 @@ impl Plan {
         }
     }
 
+    /// A land mobile-mapping run: repeated blocks of a straight at 15 m/s, a 90° curve
+    /// (±3 °/s), a straight at 10 m/s and a 20 s stop, with gentle grades (±0.3 m/s), for at
+    /// least `minutes`; roll stays zero (no banking).
+    pub fn land_van(start: Geodetic, heading: f64, minutes: f64) -> Plan {
+        let seg = |duration, speed, heading_rate, vertical_speed| Segment {
+            duration,
+            speed,
+            heading_rate,
+            vertical_speed,
+        };
+        let mut segments = vec![seg(30.0, 0.0, 0.0, 0.0)];
+        let (mut t, mut k) = (30.0, 0);
+        while t < minutes * 60.0 {
+            let turn = 3f64.to_radians() * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let grade = if k % 3 == 0 { 0.3 } else { -0.2 };
+            segments.extend([
+                seg(60.0, 15.0, 0.0, grade),
+                seg(30.0, 12.0, turn, 0.0),
+                seg(40.0, 10.0, 0.0, 0.0),
+                seg(20.0, 0.0, 0.0, 0.0),
+            ]);
+            t += 150.0;
+            k += 1;
+        }
+        Plan {
+            start,
+            heading,
+            segments,
+            transition: 5.0,
+            coordinated_turns: false,
+        }
+    }
+
     /// Total duration (s).
     pub fn duration(&self) -> f64 {
         self.segments.iter().map(|s| s.duration).sum()
@@ -350,6 +383,27 @@ mod tests {
             }
         }
         (max_horizontal, max_vertical, max_att)
+    }
+
+    #[test]
+    fn land_van_stops_and_integrates_back() {
+        let plan = Plan::land_van(Geodetic::from_degrees(30.5, 114.4, 20.0), 1.0, 5.0);
+        let sim = simulate_consistent(&Ellipsoid::WGS84, &plan, 200.0);
+        // At rest during the first 30 s and in the middle of each 20 s stop; level throughout.
+        let at = |t: f64| &sim.states[(t * 200.0) as usize];
+        for t in [10.0, 30.0 + 130.0 + 10.0, 30.0 + 150.0 + 130.0 + 10.0] {
+            assert!(
+                at(t).vel_in_ned.norm() < 1e-9,
+                "t {t}: {}",
+                at(t).vel_in_ned
+            );
+        }
+        assert!((at(60.0).vel_in_ned.norm() - 15.0).abs() < 0.01);
+        let (horizontal, vertical, att) = integrate(&sim);
+        assert!(
+            horizontal < 1e-3 && vertical < 1e-3 && att < 1e-8,
+            "{horizontal} {vertical} {att}"
+        );
     }
 
     #[test]
