@@ -4,8 +4,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
-use orient_ins::error_state::ImuNoise;
-use orient_ins::integration::{InitialState, SensorEstimate};
+use orient_ins::integration::{InitialState, IntegrationOptions, SensorEstimate};
 use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssSpec, ImuGrade};
 use orient_ins::trajectory::{simulate_consistent, Plan};
 use orient_ins::{Ellipsoid, Geodetic};
@@ -55,14 +54,9 @@ pub fn run(out: &Path, plan: &str, minutes: f64, grade: &str, rate: f64, seed: u
         sigma_att_ned: Vector3::new(30.0, 30.0, 90.0) / 206_264.806_247_096_36,
         sensors: SensorEstimate::zero(spec.lever_arm_in_body),
     };
-    let config = orient_io::kfgins_filter::config_for(
-        "imu.txt",
-        "gnss.txt",
-        rate,
-        &ImuNoise::from_grade(&imu_grade),
-        &initial,
-        &spec.lever_arm_in_body,
-    );
+    let options = IntegrationOptions::for_grade(&imu_grade, spec.lever_arm_in_body);
+    let config =
+        orient_io::kfgins_filter::config_for("imu.txt", "gnss.txt", rate, &options, &initial);
     orient_io::kfgins::write_config(&out.join("config.yaml"), &config)?;
     println!(
         "simulated {:.0} s of {kind} motion at {rate} Hz ({grade} IMU, seed {seed}): {} IMU \

@@ -102,7 +102,27 @@ pub struct SensorSigma {
     pub accel_scale: Vector3<f64>,
 }
 
+impl SensorSigma {
+    /// The initial σ for a simulated grade: turn-on and in-run bias combined, scale factors.
+    pub fn from_grade(grade: &crate::sensors::ImuGrade) -> Self {
+        Self {
+            gyro_bias: Vector3::repeat(grade.gyro_bias.hypot(grade.gyro_bias_instability)),
+            accel_bias: Vector3::repeat(grade.accel_bias.hypot(grade.accel_bias_instability)),
+            gyro_scale: Vector3::repeat(grade.gyro_scale),
+            accel_scale: Vector3::repeat(grade.accel_scale),
+        }
+    }
+}
+
 impl IntegrationOptions {
+    /// [`IntegrationOptions::new`] with the noise model and initial σ of a simulated grade.
+    pub fn for_grade(grade: &crate::sensors::ImuGrade, lever_arm_in_body: Vector3<f64>) -> Self {
+        Self {
+            initial_sensor_sigma: Some(SensorSigma::from_grade(grade)),
+            ..Self::new(ImuNoise::from_grade(grade), lever_arm_in_body)
+        }
+    }
+
     /// AIMS state, 0.1 s propagation, 1 s smoother epochs, gate on, lever arm not estimated.
     pub fn new(imu_noise: ImuNoise, lever_arm_in_body: Vector3<f64>) -> Self {
         Self {
@@ -454,11 +474,11 @@ impl<'a> Filter<'a> {
                 (z, h, Vector3::from(fix.sigma_ned).map(|s| s * s))
             }
             Measurement::Velocity(gv) => {
-                let pos = &self.state.position;
-                let w_in = e.earth_rate_in_ned(pos.lat)
-                    + e.transport_rate_in_ned(pos.lat, pos.height, &self.state.vel_in_ned);
+                // Earth-relative antenna velocity (Groves eq. 14.134):
+                // v_ant = v + C_b^n (ω_ib^b × l) − ω_ie^n × (C_b^n l).
+                let w_ie = e.earth_rate_in_ned(self.state.position.lat);
                 let omega = self.rate_in_body;
-                let lever_vel = rot * omega.cross(&lever) - w_in.cross(&lever_ned);
+                let lever_vel = rot * omega.cross(&lever) - w_ie.cross(&lever_ned);
                 let z = self.state.vel_in_ned + lever_vel - gv.vel_in_ned;
                 h.fixed_view_mut::<3, 3>(0, l.vel)
                     .copy_from(&Matrix3::identity());
@@ -472,7 +492,7 @@ impl<'a> Filter<'a> {
                 }
                 if let Some(o) = l.lever_arm {
                     h.fixed_view_mut::<3, 3>(0, o)
-                        .copy_from(&(rot * skew(&omega) - skew(&w_in) * rot));
+                        .copy_from(&(rot * skew(&omega) - skew(&w_ie) * rot));
                 }
                 (z, h, Vector3::from(gv.sigma_ned).map(|s| s * s))
             }
@@ -587,29 +607,50 @@ fn check_inputs(
     if imu.len() < 2 {
         return Err(IntegrationError::TooFewIncrements(imu.len()));
     }
+    // `dt` and the increments, of the first increment too (its increments are the previous
+    // interval of the first step's coning and sculling terms).
+    let finite = |i: &ImuIncrement| {
+        i.dt.is_finite() && i.dtheta.iter().chain(i.dvel.iter()).all(|v| v.is_finite())
+    };
+    let not_finite = |index: usize, time: f64| {
+        IntegrationError::NotFinite(format!("IMU increment {index} (t = {time:.6} s)"))
+    };
+    if !imu[0].time.is_finite() {
+        return Err(IntegrationError::ImuTimeNotIncreasing {
+            index: 0,
+            time: imu[0].time,
+        });
+    }
+    if !finite(&imu[0]) {
+        return Err(not_finite(0, imu[0].time));
+    }
     for (index, w) in imu.windows(2).enumerate() {
-        let bad = w[1].time <= w[0].time;
-        let finite = w[1]
-            .dtheta
-            .iter()
-            .chain(w[1].dvel.iter())
-            .all(|v| v.is_finite());
-        if bad || !w[1].time.is_finite() {
+        // An interval must advance time (dt > 0); NaN fails both.
+        let advances = w[1].time.is_finite() && w[1].time > w[0].time;
+        if !advances {
             return Err(IntegrationError::ImuTimeNotIncreasing {
                 index: index + 1,
                 time: w[1].time,
             });
         }
-        if !finite {
-            return Err(IntegrationError::NotFinite(format!(
-                "IMU increment {} (t = {:.6} s)",
-                index + 1,
-                w[1].time
-            )));
+        if !finite(&w[1]) {
+            return Err(not_finite(index + 1, w[1].time));
+        }
+        if w[1].dt.is_nan() || w[1].dt <= 0.0 {
+            return Err(IntegrationError::ImuTimeNotIncreasing {
+                index: index + 1,
+                time: w[1].time,
+            });
         }
     }
     for (index, m) in measurements.iter().enumerate() {
         let time = m.time();
+        // A NaN time passes the order check below and stalls the measurement cursor.
+        if !time.is_finite() {
+            return Err(IntegrationError::NotFinite(format!(
+                "the time of measurement {index}"
+            )));
+        }
         if index > 0 && time < measurements[index - 1].time() {
             return Err(IntegrationError::MeasurementsNotSorted { index, time });
         }
@@ -635,7 +676,8 @@ pub fn run_forward(
     measurements: &[Measurement],
 ) -> Result<ForwardPass, IntegrationError> {
     check_inputs(imu, measurements)?;
-    if (init.state.time - imu[0].time).abs() > EPOCH_TOLERANCE {
+    let offset = (init.state.time - imu[0].time).abs();
+    if offset.is_nan() || offset > EPOCH_TOLERANCE {
         return Err(IntegrationError::InitialTime {
             state: init.state.time,
             imu: imu[0].time,

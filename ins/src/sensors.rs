@@ -5,8 +5,9 @@
 //! IMU, per axis and interval `dt` (increments):
 //! `Δθ = (1 + s_g) Δθ_true + b_g dt + n_g`, `n_g ~ N(0, ARW² dt)`;
 //! `Δv = (1 + s_a) Δv_true + b_a dt + n_a`, `n_a ~ N(0, VRW² dt)`;
-//! `b_{k+1} = e^{−dt/τ} b_k + w_k`, `w_k ~ N(0, σ_b² (1 − e^{−2dt/τ}))`, `b_0 ~ N(0, σ_b²)`;
-//! scale factors `s ~ N(0, σ_s²)` constant.
+//! a bias is a turn-on constant plus an in-run Gauss–Markov instability, `b = c + m`,
+//! `c ~ N(0, σ_c²)`, `m_{k+1} = e^{−dt/τ} m_k + w_k`, `w_k ~ N(0, σ_m² (1 − e^{−2dt/τ}))`,
+//! `m_0 ~ N(0, σ_m²)`; scale factors `s ~ N(0, σ_s²)` constant.
 
 use nalgebra::{Point3, Vector3};
 use rand::SeedableRng;
@@ -16,12 +17,15 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::mechanization::{ImuIncrement, NavState};
 
-/// An IMU grade: stationary σ of the biases and scale factors, noise densities, bias
-/// correlation time. SI units inside (`rad/s`, `m/s²`, `rad/√s`, `m/s/√s`).
+/// An IMU grade: σ of the turn-on biases, of their in-run instability (Gauss–Markov, with its
+/// correlation time) and of the scale factors, and the noise densities. SI units inside
+/// (`rad/s`, `m/s²`, `rad/√s`, `m/s/√s`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuGrade {
     pub gyro_bias: f64,
     pub accel_bias: f64,
+    pub gyro_bias_instability: f64,
+    pub accel_bias_instability: f64,
     pub gyro_scale: f64,
     pub accel_scale: f64,
     pub angle_random_walk: f64,
@@ -35,22 +39,28 @@ const MICRO_G: f64 = 9.80665e-6;
 
 impl ImuGrade {
     /// Navigation grade, LN-100 class (seed §5, Table 12): gyro bias 0.003 °/h, accelerometer
-    /// bias 25 µg, ARW 0.0015 °/√h, VRW 0.0006 m/s/√h (≈ 10 µg/√Hz), 100 ppm / 40 ppm scale.
+    /// bias 25 µg, ARW 0.001 °/√h, VRW 0.0006 m/s/√h (≈ 10 µg/√Hz), 1 ppm / 40 ppm scale. The
+    /// in-run instability (one fifth of the turn-on bias, 1 h) is our assumption, not a
+    /// data-sheet figure.
     pub const NAVIGATION: ImuGrade = ImuGrade {
         gyro_bias: 0.003 * DEG_PER_H,
         accel_bias: 25.0 * MICRO_G,
+        gyro_bias_instability: 0.0006 * DEG_PER_H,
+        accel_bias_instability: 5.0 * MICRO_G,
         gyro_scale: 1e-6,
         accel_scale: 40e-6,
-        angle_random_walk: 0.0015 * DEG_PER_SQRT_H,
+        angle_random_walk: 0.001 * DEG_PER_SQRT_H,
         velocity_random_walk: 0.0006 / 60.0,
         bias_correlation_time: 3600.0,
     };
 
-    /// Tactical grade, HG1700 class: 1 °/h, 1 mg, ARW 0.125 °/√h, VRW 0.06 m/s/√h,
-    /// 150 ppm / 300 ppm.
+    /// Tactical grade, HG1700 class: 1 °/h, 1 mg (in-run 0.2 °/h, 0.2 mg), ARW 0.125 °/√h,
+    /// VRW 0.06 m/s/√h, 150 ppm / 300 ppm.
     pub const TACTICAL: ImuGrade = ImuGrade {
         gyro_bias: 1.0 * DEG_PER_H,
         accel_bias: 1000.0 * MICRO_G,
+        gyro_bias_instability: 0.2 * DEG_PER_H,
+        accel_bias_instability: 200.0 * MICRO_G,
         gyro_scale: 150e-6,
         accel_scale: 300e-6,
         angle_random_walk: 0.125 * DEG_PER_SQRT_H,
@@ -58,10 +68,13 @@ impl ImuGrade {
         bias_correlation_time: 3600.0,
     };
 
-    /// Consumer MEMS: 20 °/h, 5 mg, ARW 0.5 °/√h, VRW 0.2 m/s/√h, 1000 ppm.
+    /// Consumer MEMS: 20 °/h, 5 mg (in-run 5 °/h, 1 mg), ARW 0.5 °/√h, VRW 0.2 m/s/√h,
+    /// 1000 ppm.
     pub const MEMS: ImuGrade = ImuGrade {
         gyro_bias: 20.0 * DEG_PER_H,
         accel_bias: 5000.0 * MICRO_G,
+        gyro_bias_instability: 5.0 * DEG_PER_H,
+        accel_bias_instability: 1000.0 * MICRO_G,
         gyro_scale: 1000e-6,
         accel_scale: 1000e-6,
         angle_random_walk: 0.5 * DEG_PER_SQRT_H,
@@ -94,8 +107,12 @@ pub fn corrupt_imu(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let gyro_scale = normal3(&mut rng, grade.gyro_scale);
     let accel_scale = normal3(&mut rng, grade.accel_scale);
-    let mut bg = normal3(&mut rng, grade.gyro_bias);
-    let mut ba = normal3(&mut rng, grade.accel_bias);
+    let (cg, ca) = (
+        normal3(&mut rng, grade.gyro_bias),
+        normal3(&mut rng, grade.accel_bias),
+    );
+    let mut mg = normal3(&mut rng, grade.gyro_bias_instability);
+    let mut ma = normal3(&mut rng, grade.accel_bias_instability);
     let mut out = Vec::with_capacity(increments.len());
     let mut truth = ImuErrorTruth {
         gyro_scale,
@@ -108,9 +125,10 @@ pub fn corrupt_imu(
         if dt > 0.0 {
             let phi = (-dt / grade.bias_correlation_time).exp();
             let w = (1.0 - phi * phi).sqrt();
-            bg = bg * phi + normal3(&mut rng, grade.gyro_bias * w);
-            ba = ba * phi + normal3(&mut rng, grade.accel_bias * w);
+            mg = mg * phi + normal3(&mut rng, grade.gyro_bias_instability * w);
+            ma = ma * phi + normal3(&mut rng, grade.accel_bias_instability * w);
         }
+        let (bg, ba) = (cg + mg, ca + ma);
         let sdt = dt.max(0.0).sqrt();
         out.push(ImuIncrement {
             dtheta: inc.dtheta
@@ -127,6 +145,50 @@ pub fn corrupt_imu(
         truth.accel_bias.push(ba);
     }
     (out, truth)
+}
+
+/// A gravity disturbance along `states` (true gravity minus normal gravity, NED, m/s²): each
+/// component a Gauss–Markov process in distance, `σ` from `model` (deflections × g, anomaly),
+/// correlation time `τ = d / max(speed, 1 m/s)` — the seed's gravity states (eq. 5, A5) as truth.
+pub fn simulate_gravity_disturbance(
+    ellipsoid: &Ellipsoid,
+    states: &[NavState],
+    model: &crate::error_state::GravityNoise,
+    seed: u64,
+) -> Vec<Vector3<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let Some(first) = states.first() else {
+        return Vec::new();
+    };
+    let sigma = model.sigma(ellipsoid.normal_gravity(first.position.lat, first.position.height));
+    let mut m = normal3(&mut rng, 1.0).component_mul(&sigma);
+    let mut out = Vec::with_capacity(states.len());
+    out.push(m);
+    for w in states.windows(2) {
+        let dt = w[1].time - w[0].time;
+        let speed = w[1].vel_in_ned.norm().max(1.0);
+        let phi = (-dt * speed / model.correlation_distance).exp();
+        let drive = (1.0 - phi * phi).max(0.0).sqrt();
+        m = m * phi + normal3(&mut rng, drive).component_mul(&sigma);
+        out.push(m);
+    }
+    out
+}
+
+/// Adds a gravity disturbance `dg[k]` (at `states[k]`) to increments that were made for normal
+/// gravity: `f^b = C_n^b (a^n − g^n)`, so `Δv_k −= C_n^b δg dt` with `C_n^b` and `δg` the mean
+/// of the interval's two ends (`increments[k]` spans `[t_{k−1}, t_k]`).
+pub fn add_gravity_disturbance(
+    increments: &mut [ImuIncrement],
+    states: &[NavState],
+    dg: &[Vector3<f64>],
+) {
+    for k in 1..increments.len().min(states.len()).min(dg.len()) {
+        let (a, b) = (&states[k - 1], &states[k]);
+        let mean = 0.5
+            * (a.rot_nav_from_body.inverse() * dg[k - 1] + b.rot_nav_from_body.inverse() * dg[k]);
+        increments[k].dvel -= mean * increments[k].dt;
+    }
 }
 
 /// One GNSS position fix of the antenna.
@@ -220,11 +282,14 @@ mod tests {
             "ARW {} vs {want}",
             var.sqrt()
         );
-        // The bias is a slowly varying Gauss–Markov process of the grade's size.
+        // The bias: a turn-on constant of the grade's size plus a slow in-run wander.
         let b0 = truth.gyro_bias[0].norm();
         assert!(b0 > 0.0 && b0 < 5.0 * grade.gyro_bias, "bias {b0}");
         let drift = (truth.gyro_bias[n - 1] - truth.gyro_bias[0]).norm();
-        assert!(drift < grade.gyro_bias, "1000 s ≪ τ: drift {drift}");
+        assert!(
+            drift < grade.gyro_bias_instability,
+            "1000 s ≪ τ: drift {drift}"
+        );
     }
 
     #[test]

@@ -49,8 +49,19 @@ pub struct Plan {
 struct Profile {
     speed: f64,
     heading_rate: f64,
-    vertical_speed: f64,
     heading: f64,
+    /// Flight-path angle γ (rad), blended between the segments' `asin(w/V)`; a segment at rest
+    /// holds the angle of the one before it, so the pitch is continuous through stops.
+    path_angle: f64,
+}
+
+/// The flight-path angle of a segment, `held` for one at rest.
+fn segment_path_angle(seg: &Segment, held: f64) -> f64 {
+    if seg.speed > 0.0 {
+        (seg.vertical_speed / seg.speed).clamp(-1.0, 1.0).asin()
+    } else {
+        held
+    }
 }
 
 /// Quintic smoothstep and its integral on [0, 1].
@@ -143,7 +154,9 @@ impl Plan {
             vertical_speed: 0.0,
         });
         let blend = self.transition;
+        let mut prev_angle = segment_path_angle(&prev, 0.0);
         for seg in &self.segments {
+            let seg_angle = segment_path_angle(seg, prev_angle);
             let end = start + seg.duration;
             // Within this segment: blend from prev over [start, start + blend].
             let tau = (t.min(end) - start).max(0.0);
@@ -160,29 +173,26 @@ impl Plan {
                 return Profile {
                     speed: mix(prev.speed, seg.speed),
                     heading_rate: mix(prev.heading_rate, seg.heading_rate),
-                    vertical_speed: mix(prev.vertical_speed, seg.vertical_speed),
                     heading,
+                    path_angle: mix(prev_angle, seg_angle),
                 };
             }
             prev = *seg;
+            prev_angle = seg_angle;
             start = end;
         }
         Profile {
             speed: 0.0,
             heading_rate: 0.0,
-            vertical_speed: 0.0,
             heading,
+            path_angle: prev_angle,
         }
     }
 
     /// Roll, pitch, heading (rad) and NED velocity at time t.
     fn attitude_and_velocity(&self, t: f64, gravity: f64) -> ([f64; 3], Vector3<f64>) {
         let p = self.profile(t);
-        let gamma = if p.speed > 0.0 {
-            (p.vertical_speed / p.speed).clamp(-1.0, 1.0).asin()
-        } else {
-            0.0
-        };
+        let gamma = p.path_angle;
         let roll = if self.coordinated_turns {
             (p.speed * p.heading_rate / gravity).atan()
         } else {

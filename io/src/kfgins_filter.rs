@@ -97,16 +97,18 @@ pub fn filter_setup(config: &KfGinsConfig, start_time: f64) -> (IntegrationOptio
     (options, initial)
 }
 
-/// The configuration that [`filter_setup`] turns back into `noise`, `initial` and the lever
-/// arm, for data files `imu_path`, `gnss_path` at `rate_hz`.
+/// The configuration that [`filter_setup`] turns back into the options' noise, initial
+/// sensor σ and lever arm and `initial`, for data files `imu_path`, `gnss_path` at `rate_hz`.
 pub fn config_for(
     imu_path: &str,
     gnss_path: &str,
     rate_hz: f64,
-    noise: &ImuNoise,
+    options: &IntegrationOptions,
     initial: &InitialState,
-    lever_arm_in_body: &Vector3<f64>,
 ) -> KfGinsConfig {
+    let noise = &options.imu_noise;
+    let lever_arm_in_body = &options.lever_arm_in_body;
+    let sensor_sigma = options.initial_sensor_sigma;
     let s = &initial.state;
     let (roll, pitch, yaw) = roll_pitch_heading_from_rot_nav_from_body(
         s.rot_nav_from_body.to_rotation_matrix().matrix(),
@@ -133,10 +135,10 @@ pub fn config_for(
         init_pos_std_ned_m: arr(&initial.sigma_pos_ned, 1.0),
         init_vel_std_ned_m_per_s: arr(&initial.sigma_vel_ned, 1.0),
         init_att_std_roll_pitch_yaw_deg: arr(&initial.sigma_att_ned, 1f64.to_radians()),
-        init_gyro_bias_std_deg_per_h: None,
-        init_accel_bias_std_mgal: None,
-        init_gyro_scale_std_ppm: None,
-        init_accel_scale_std_ppm: None,
+        init_gyro_bias_std_deg_per_h: sensor_sigma.map(|s| arr(&s.gyro_bias, DEG_PER_H)),
+        init_accel_bias_std_mgal: sensor_sigma.map(|s| arr(&s.accel_bias, MGAL)),
+        init_gyro_scale_std_ppm: sensor_sigma.map(|s| arr(&s.gyro_scale, PPM)),
+        init_accel_scale_std_ppm: sensor_sigma.map(|s| arr(&s.accel_scale, PPM)),
         imu_noise: KfGinsImuNoise {
             arw_deg_per_sqrt_h: arr(&noise.angle_random_walk, DEG_PER_SQRT_H),
             vrw_m_per_s_per_sqrt_h: arr(&noise.velocity_random_walk, 1.0 / 60.0),
@@ -182,8 +184,9 @@ mod tests {
 
     #[test]
     fn config_for_round_trips_through_filter_setup() {
-        let noise = ImuNoise::from_grade(&ImuGrade::NAVIGATION);
         let lever = Vector3::new(0.136, -0.301, -0.184);
+        let options = IntegrationOptions::for_grade(&ImuGrade::NAVIGATION, lever);
+        let noise = options.imu_noise;
         let state = NavState {
             time: 1000.0,
             position: Geodetic::from_degrees(40.0, -83.0, 300.0),
@@ -197,10 +200,15 @@ mod tests {
             sigma_att_ned: Vector3::new(1e-4, 1e-4, 3e-4),
             sensors: SensorEstimate::zero(lever),
         };
-        let config = config_for("imu.txt", "gnss.txt", 200.0, &noise, &initial, &lever);
+        let config = config_for("imu.txt", "gnss.txt", 200.0, &options, &initial);
         let (opts, back) = filter_setup(&config, 1000.0);
+        let (s0, s1) = (
+            opts.initial_sensor_sigma.unwrap(),
+            options.initial_sensor_sigma.unwrap(),
+        );
         let close =
             |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).norm() <= 1e-12 * b.norm().max(1e-300);
+        assert!(close(&s0.accel_bias, &s1.accel_bias) && close(&s0.gyro_scale, &s1.gyro_scale));
         assert!(close(&opts.imu_noise.gyro_bias, &noise.gyro_bias));
         assert!(close(
             &opts.imu_noise.velocity_random_walk,

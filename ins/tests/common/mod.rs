@@ -3,12 +3,15 @@
 #![allow(dead_code)]
 
 use nalgebra::{SMatrix, Vector3};
-use orient_ins::error_state::ImuNoise;
+use orient_ins::error_state::GravityNoise;
 use orient_ins::integration::{
     ned_difference, ForwardPass, InitialState, IntegrationOptions, Measurement, SensorEstimate,
 };
 use orient_ins::mechanization::{ImuIncrement, NavState};
-use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssFix, GnssSpec, ImuErrorTruth, ImuGrade};
+use orient_ins::sensors::{
+    add_gravity_disturbance, corrupt_imu, simulate_gnss, simulate_gravity_disturbance, GnssFix,
+    GnssSpec, ImuErrorTruth, ImuGrade,
+};
 use orient_ins::smoother::SolutionEpoch;
 use orient_ins::trajectory::{simulate_consistent, Plan};
 use orient_ins::{roll_pitch_heading_from_rot_nav_from_body, Ellipsoid};
@@ -30,9 +33,32 @@ pub struct Mission {
 }
 
 impl Mission {
+    /// With the gravity disturbance the AIMS gravity states describe (5″ deflections, 10 mGal,
+    /// correlated over 20 km).
     pub fn simulate(plan: &Plan, grade: ImuGrade, sigma_gnss: f64, seed: u64) -> Mission {
+        Self::simulate_with(
+            plan,
+            grade,
+            sigma_gnss,
+            seed,
+            Some(GravityNoise::NORMAL_GRAVITY),
+        )
+    }
+
+    /// `gravity`: the disturbance model of the true gravity (`None`: normal gravity).
+    pub fn simulate_with(
+        plan: &Plan,
+        grade: ImuGrade,
+        sigma_gnss: f64,
+        seed: u64,
+        gravity: Option<GravityNoise>,
+    ) -> Mission {
         let e = Ellipsoid::WGS84;
-        let sim = simulate_consistent(&e, plan, RATE);
+        let mut sim = simulate_consistent(&e, plan, RATE);
+        if let Some(model) = gravity {
+            let dg = simulate_gravity_disturbance(&e, &sim.states, &model, seed.wrapping_add(2));
+            add_gravity_disturbance(&mut sim.increments, &sim.states, &dg);
+        }
         let (imu, imu_errors) = corrupt_imu(&sim.increments, &grade, seed);
         let spec = GnssSpec {
             interval: 1.0,
@@ -60,7 +86,7 @@ impl Mission {
     }
 
     pub fn options(&self) -> IntegrationOptions {
-        IntegrationOptions::new(ImuNoise::from_grade(&self.grade), lever_arm())
+        IntegrationOptions::for_grade(&self.grade, lever_arm())
     }
 
     /// The true initial state displaced by about one σ: 3 cm, 5 mm/s, 20″ level, 60″ heading.
