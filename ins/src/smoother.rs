@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::geodesy::Ellipsoid;
-use crate::integration::{correct_navigation, ForwardPass};
+use crate::integration::{correct_navigation, ForwardPass, KeptEpoch};
 use crate::kalman::KalmanError;
 use crate::mechanization::NavState;
 
@@ -121,13 +121,20 @@ pub fn smooth(pass: &ForwardPass) -> Result<Solution, KalmanError> {
         Some(c) => x + c,
         None => x.clone(),
     };
-    corrections.push(EpochCorrection {
-        state_index: last.state_index,
-        time: last.time,
-        before: nav_part(Some(&before(&x_s, &last.correction)), &p_s),
-        after: nav_part(Some(&x_s), &p_s),
-    });
-    sigmas.push(p_s.diagonal().map(|v| v.max(0.0).sqrt()));
+    let record = |epoch: &KeptEpoch, x: &DVector<f64>, p: &DMatrix<f64>| {
+        (
+            EpochCorrection {
+                state_index: epoch.state_index,
+                time: epoch.time,
+                before: nav_part(Some(&before(x, &epoch.correction)), p),
+                after: nav_part(Some(x), p),
+            },
+            p.diagonal().map(|v| v.max(0.0).sqrt()),
+        )
+    };
+    let (c, s) = record(last, &x_s, &p_s);
+    corrections.push(c);
+    sigmas.push(s);
     for k in (0..kept.len() - 1).rev() {
         let (cur, next) = (&kept[k], &kept[k + 1]);
         // G = P⁺ Φᵀ (P⁻)⁻¹ as the solution of P⁻ Gᵀ = Φ P⁺ (P⁻, P⁺ symmetric).
@@ -141,13 +148,9 @@ pub fn smooth(pass: &ForwardPass) -> Result<Solution, KalmanError> {
         x_s = &gain * x_next;
         p_s = &cur.updated + &gain * (&p_s - &next.predicted) * gain.transpose();
         p_s = (&p_s + p_s.transpose()) * 0.5;
-        corrections.push(EpochCorrection {
-            state_index: cur.state_index,
-            time: cur.time,
-            before: nav_part(Some(&before(&x_s, &cur.correction)), &p_s),
-            after: nav_part(Some(&x_s), &p_s),
-        });
-        sigmas.push(p_s.diagonal().map(|v| v.max(0.0).sqrt()));
+        let (c, s) = record(cur, &x_s, &p_s);
+        corrections.push(c);
+        sigmas.push(s);
     }
     corrections.reverse();
     sigmas.reverse();

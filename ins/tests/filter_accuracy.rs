@@ -19,13 +19,7 @@ fn ln100_with_2cm_gnss_smoothed_accuracy() {
     let plan = block();
     let opts = mission.options();
     let clock = std::time::Instant::now();
-    let pass = orient_ins::integration::run_forward(
-        &opts,
-        &mission.initial_state(),
-        &mission.imu,
-        &mission.measurements(&[]),
-    )
-    .unwrap();
+    let pass = mission.run(&opts, &[]);
     let forward_time = clock.elapsed();
     let smoothed = smooth(&pass).unwrap();
     let total_time = clock.elapsed();
@@ -88,14 +82,7 @@ fn forward_nees_is_inside_the_95_percent_band() {
         let run = |selection| {
             let mut opts = mission.options();
             opts.selection = selection;
-            let pass = orient_ins::integration::run_forward(
-                &opts,
-                &mission.initial_state(),
-                &mission.imu,
-                &mission.measurements(&[]),
-            )
-            .unwrap();
-            forward_nees(&mission, &pass, from)
+            forward_nees(&mission, &mission.run(&opts, &[]), from)
         };
         let nees = run(StateSelection::AIMS);
         let other = run(StateSelection::KF_GINS);

@@ -85,6 +85,17 @@ impl Mission {
             .collect()
     }
 
+    /// The forward pass with `opts`, GNSS removed in the `outages` windows.
+    pub fn run(&self, opts: &IntegrationOptions, outages: &[(f64, f64)]) -> ForwardPass {
+        orient_ins::integration::run_forward(
+            opts,
+            &self.initial_state(),
+            &self.imu,
+            &self.measurements(outages),
+        )
+        .expect("the simulated mission runs")
+    }
+
     pub fn options(&self) -> IntegrationOptions {
         IntegrationOptions::for_grade(&self.grade, lever_arm())
     }
