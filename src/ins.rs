@@ -20,6 +20,7 @@ pub struct Request<'a> {
     pub gnss: Option<&'a Path>,
     pub smooth: bool,
     pub states: &'a str,
+    pub zupt: bool,
     pub out: Option<&'a Path>,
     pub output_interval: f64,
     pub week: u32,
@@ -99,6 +100,9 @@ pub fn run(req: &Request) -> Result<()> {
     let (mut options, initial) = orient_io::kfgins_filter::filter_setup(&config, imu[0].time);
     options.selection = selection(req.states)?;
     options.keep_for_smoother = req.smooth;
+    if req.zupt {
+        options.zupt = Some(orient_ins::zupt::ZuptDetector::default());
+    }
     let read_seconds = clock.elapsed().as_secs_f64();
 
     let filter_clock = Instant::now();
@@ -382,6 +386,14 @@ impl Summary<'_> {
             "GNSS position updates: {acc} accepted, {rej} refused by the χ² gate (0.999), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m",
             self.pass.outside_imu, rms[0], rms[1], rms[2]
         );
+        if self.req.zupt {
+            let (acc, rej, rms) = update_stats(self.pass, MeasurementKind::ZeroVelocity);
+            let _ = writeln!(
+                t,
+                "zero-velocity updates (automatic): {acc} accepted, {rej} refused; velocity RMS at them N {:.4} E {:.4} D {:.4} m/s",
+                rms[0], rms[1], rms[2]
+            );
+        }
         let _ = writeln!(t, "final sensor estimates (± 1σ):");
         for (name, unit, [v, s]) in self.sensor_blocks() {
             let _ = writeln!(
@@ -470,6 +482,7 @@ impl Summary<'_> {
             "gnss_accepted": acc,
             "gnss_refused": rej,
             "gnss_innovation_rms_ned_m": rms,
+            "zupt_accepted": update_stats(self.pass, MeasurementKind::ZeroVelocity).0,
             "sensors": sensors,
             "last_epoch": last,
             "smoothed": self.req.smooth,

@@ -82,6 +82,10 @@ enum Command {
         /// with gyro scale, gravity and lever arm).
         #[arg(long, default_value = "aims", value_parser = ["aims", "kf-gins", "full"])]
         states: String,
+        /// Automatic zero-velocity updates whenever the IMU stands still (1 s of quiet
+        /// specific force and rate, no horizontal acceleration, speed below 0.5 m/s; σ 2 mm/s).
+        #[arg(long)]
+        zupt: bool,
         /// Output folder instead of the configuration's `outputpath`.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -119,6 +123,9 @@ enum Command {
         /// Seed of the sensor errors.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// GNSS outage `START:END` in seconds from the start (repeatable).
+        #[arg(long = "gnss-outage", value_name = "START:END")]
+        gnss_outages: Vec<String>,
     },
     /// Solve a BAL ("Bundle Adjustment in the Large") problem with the Snavely camera model.
     Bal {
@@ -238,6 +245,7 @@ fn run(cli: Cli) -> Result<()> {
             gnss,
             smooth,
             states,
+            zupt,
             out,
             output_interval,
             week,
@@ -248,6 +256,7 @@ fn run(cli: Cli) -> Result<()> {
             gnss: gnss.as_deref(),
             smooth,
             states: &states,
+            zupt,
             out: out.as_deref(),
             output_interval,
             week,
@@ -260,7 +269,8 @@ fn run(cli: Cli) -> Result<()> {
             grade,
             rate,
             seed,
-        } => simulate::run(&out, &plan, minutes, &grade, rate, seed)?,
+            gnss_outages,
+        } => simulate::run(&out, &plan, minutes, &grade, rate, seed, &gnss_outages)?,
         Command::Bal {
             file,
             solver,

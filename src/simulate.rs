@@ -9,7 +9,26 @@ use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssSpec, ImuGrade};
 use orient_ins::trajectory::{simulate_consistent, Plan};
 use orient_ins::{Ellipsoid, Geodetic};
 
-pub fn run(out: &Path, plan: &str, minutes: f64, grade: &str, rate: f64, seed: u64) -> Result<()> {
+/// Parses `START:END` (s).
+fn outage(text: &str) -> Result<(f64, f64)> {
+    let parsed = text
+        .split_once(':')
+        .and_then(|(a, b)| Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?)));
+    match parsed {
+        Some((a, b)) if a.is_finite() && b.is_finite() && a < b => Ok((a, b)),
+        _ => bail!("--gnss-outage must be START:END in seconds with START < END, got `{text}`"),
+    }
+}
+
+pub fn run(
+    out: &Path,
+    plan: &str,
+    minutes: f64,
+    grade: &str,
+    rate: f64,
+    seed: u64,
+    gnss_outages: &[String],
+) -> Result<()> {
     if !(minutes > 0.0 && minutes <= 24.0 * 60.0) {
         bail!("--minutes must lie in (0, 1440], got {minutes}");
     }
@@ -21,6 +40,10 @@ pub fn run(out: &Path, plan: &str, minutes: f64, grade: &str, rate: f64, seed: u
         "tactical" => ImuGrade::TACTICAL,
         _ => ImuGrade::MEMS,
     };
+    let outages = gnss_outages
+        .iter()
+        .map(|o| outage(o))
+        .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let e = Ellipsoid::WGS84;
     let plan = match plan {
@@ -40,7 +63,7 @@ pub fn run(out: &Path, plan: &str, minutes: f64, grade: &str, rate: f64, seed: u
         interval: 1.0,
         sigma_ned: [0.02, 0.02, 0.03],
         lever_arm_in_body: Vector3::new(0.136, -0.301, -0.184),
-        outages: Vec::new(),
+        outages,
     };
     let gnss = simulate_gnss(&e, &sim.states, &spec, seed.wrapping_add(1));
     orient_io::kfgins::write_imu(&out.join("imu.txt"), &imu[1..])?;

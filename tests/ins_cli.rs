@@ -196,3 +196,64 @@ fn bad_input_names_file_line_and_field() {
     // Nothing was written by the failed runs.
     assert!(!dir.join("out").join("navresult.nav").exists());
 }
+
+/// A land vehicle with a GNSS outage during its stop (it brakes over 160–165 s, stands until
+/// 180 s): with `--zupt` the detector holds it, without it the tactical IMU drifts. The drift is
+/// the largest change of the position error from its value at 167 s, up to 179 s.
+#[test]
+fn automatic_zupt_holds_a_stopped_van_through_an_outage() {
+    let dir = common::scratch_dir("ins-cli-zupt");
+    ok(&orient(&[
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plan",
+        "land",
+        "--minutes",
+        "3",
+        "--grade",
+        "tactical",
+        "--gnss-outage",
+        "161:179",
+    ]));
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let config = dir.join("config.yaml");
+        let mut args = vec![
+            "ins",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let summary: serde_json::Value = serde_json::from_str(ok(&orient(&args)).trim()).unwrap();
+        let e = orient_ins::Ellipsoid::WGS84;
+        let nav = orient_io::kfgins::read_nav(&out.join("navresult.nav")).unwrap();
+        let truth = orient_io::kfgins::read_nav(&dir.join("truth.nav")).unwrap();
+        let errors: Vec<_> = nav
+            .iter()
+            .filter(|n| (167.0..179.0).contains(&n.state.time))
+            .map(|n| {
+                let k = (n.state.time * 200.0).round() as usize;
+                orient_ins::integration::ned_difference(
+                    &e,
+                    &n.state.position,
+                    &truth[k].state.position,
+                )
+            })
+            .collect();
+        let worst = errors
+            .iter()
+            .map(|d| (d - errors[0]).norm())
+            .fold(0.0f64, f64::max);
+        (summary["zupt_accepted"].as_u64().unwrap(), worst)
+    };
+    let (n_without, without) = run("plain", &[]);
+    let (n_with, with) = run("zupt", &["--zupt"]);
+    println!("outage at a stop: drift {without:.4} m without ZUPT, {with:.4} m with {n_with} automatic ZUPTs");
+    assert_eq!(n_without, 0);
+    assert!(n_with >= 150, "{n_with} ZUPTs");
+    assert!(with < 0.01 && with * 10.0 < without, "{with} vs {without}");
+}

@@ -3,5 +3,6 @@
 
 pub mod bal;
 pub mod camera;
+pub mod gnss_ins;
 pub mod network;
 pub mod priors;

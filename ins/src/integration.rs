@@ -24,6 +24,7 @@ use crate::kalman::{KalmanError, KalmanFilter, CHI2_999};
 use crate::mechanization::{mechanize, ImuIncrement, NavState};
 use crate::rotation::skew;
 use crate::sensors::GnssFix;
+use crate::zupt::{StillnessWindow, ZuptDetector};
 
 /// A GNSS velocity of the antenna (NED, m/s) with its σ.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,6 +92,9 @@ pub struct IntegrationOptions {
     /// Initial σ of the sensor-error states when they differ from the noise model's
     /// stationary σ (KF-GINS `initbgstd` …).
     pub initial_sensor_sigma: Option<SensorSigma>,
+    /// Automatic zero-velocity updates at the end of each propagation step in which the IMU
+    /// stands still ([`crate::zupt`]); `None`: only the given measurements.
+    pub zupt: Option<ZuptDetector>,
 }
 
 /// σ of the IMU error states: gyro bias (rad/s), accelerometer bias (m/s²), scale factors.
@@ -137,6 +141,7 @@ impl IntegrationOptions {
             chi2_gate: true,
             keep_for_smoother: true,
             initial_sensor_sigma: None,
+            zupt: None,
         }
     }
 }
@@ -695,6 +700,7 @@ pub fn run_forward(
             .filter(|m| m.time() > end + EPOCH_TOLERANCE)
             .count();
     let mut prev = filter.sensors.compensate(&imu[0]);
+    let mut stillness = StillnessWindow::default();
     for raw in &imu[1..] {
         let mut raw = *raw;
         // Measurements strictly inside the interval: split the increment at each.
@@ -721,8 +727,12 @@ pub fn run_forward(
             filter.epoch_with_updates(&measurements[next_m..next_m + count])?;
             next_m += count;
         }
+        let attitude = filter.state.rot_nav_from_body;
         prev = filter.advance(&prev, &raw);
         let t = filter.state.time;
+        if let Some(d) = &opts.zupt {
+            stillness.push(&prev, &attitude, d.window);
+        }
         if next_m < measurements.len() && (measurements[next_m].time() - t).abs() <= EPOCH_TOLERANCE
         {
             let count = same_epoch(measurements, next_m, measurements[next_m].time());
@@ -731,6 +741,16 @@ pub fn run_forward(
             continue;
         }
         if filter.sums.duration >= opts.propagation_interval - EPOCH_TOLERANCE {
+            if let Some(d) = &opts.zupt {
+                if filter.state.vel_in_ned.norm() < d.max_speed && stillness.is_still(d) {
+                    let zupt = Measurement::ZeroVelocity {
+                        time: t,
+                        sigma: d.sigma,
+                    };
+                    filter.epoch_with_updates(&[zupt])?;
+                    continue;
+                }
+            }
             filter.propagate();
             if opts.keep_for_smoother
                 && t - filter.last_kept_time >= opts.smoother_interval - EPOCH_TOLERANCE

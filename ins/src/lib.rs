@@ -19,7 +19,8 @@
 //!
 //! * [`error_state`] — the AIMS error state (seed eq. 5, Appendix A): layout, `F`, `Φ`, `Q`;
 //! * [`integration`] — the GNSS/INS forward filter (closed loop, lever arm, ZUPT, χ² gate);
-//! * [`smoother`] — the RTS smoother over it and the solution at every epoch.
+//! * [`smoother`] — the RTS smoother over it and the solution at every epoch;
+//! * [`zupt`] — stillness detection for automatic zero-velocity updates.
 //!
 //! ## Conventions
 //!
@@ -40,6 +41,7 @@ pub mod sensors;
 pub mod smoother;
 pub mod tmerc;
 pub mod trajectory;
+pub mod zupt;
 
 pub use alignment::{coarse_alignment, heading_from_velocity, AlignmentError};
 pub use euler::{

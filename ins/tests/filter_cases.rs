@@ -746,6 +746,35 @@ fn zupt_bridges_a_gnss_outage_at_a_stop() {
         (max, drift)
     };
     let ((max0, drift0), (max1, drift1)) = (drift(&p0), drift(&p1));
+    // The same stop found by the detector (no ZUPT list given).
+    let mut auto = opts.clone();
+    auto.zupt = Some(orient_ins::zupt::ZuptDetector::default());
+    let p2 = forward(&mission, &auto, &gnss);
+    let auto_times: Vec<f64> = p2
+        .updates
+        .iter()
+        .filter(|u| u.kind == MeasurementKind::ZeroVelocity)
+        .map(|u| u.time)
+        .collect();
+    let (max2, drift2) = drift(&p2);
+    println!(
+        "automatic ZUPT: {} updates in [{:.1}, {:.1}] s (stop [{rest_from:.1}, {rest_to:.1}] s), drift {drift2:.5} m, max {max2:.5} m",
+        auto_times.len(),
+        auto_times.first().copied().unwrap_or(f64::NAN),
+        auto_times.last().copied().unwrap_or(f64::NAN)
+    );
+    assert!(
+        auto_times
+            .iter()
+            .all(|&t| t > rest_from && t <= rest_to + 1.0),
+        "a ZUPT while moving: {auto_times:?}"
+    );
+    assert!(
+        auto_times.len() >= 100,
+        "{} automatic ZUPTs",
+        auto_times.len()
+    );
+    assert!(drift2 * 100.0 <= drift0, "{drift2} vs {drift0}");
     let z: Vec<_> = p1
         .updates
         .iter()
