@@ -34,4 +34,6 @@ pub enum BaError {
     LinearSolver(String),
     #[error("not determinable: {0}")]
     RankDeficient(String),
+    #[error("invalid covariance: {0}")]
+    InvalidCovariance(String),
 }

@@ -6,3 +6,4 @@ pub mod camera;
 pub mod gnss_ins;
 pub mod network;
 pub mod priors;
+pub mod sensor_orientation;

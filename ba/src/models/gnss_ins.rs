@@ -142,27 +142,27 @@ fn sqrt_information_of<const D: usize>(
     cov: &SMatrix<f64, D, D>,
 ) -> Result<SMatrix<f64, D, D>, BaError> {
     if cov.iter().any(|v| !v.is_finite()) {
-        return Err(BaError::RankDeficient(format!(
+        return Err(BaError::InvalidCovariance(format!(
             "{what} covariance is not finite"
         )));
     }
     let scale = cov.amax().max(f64::MIN_POSITIVE);
     if (cov - cov.transpose()).amax() > 1e-9 * scale {
-        return Err(BaError::RankDeficient(format!(
+        return Err(BaError::InvalidCovariance(format!(
             "{what} covariance is not symmetric"
         )));
     }
     let chol = nalgebra::Cholesky::new(*cov).ok_or_else(|| {
-        BaError::RankDeficient(format!("{what} covariance is not positive definite"))
+        BaError::InvalidCovariance(format!("{what} covariance is not positive definite"))
     })?;
     let l = chol.l();
     let w = l
         .solve_lower_triangular(&SMatrix::<f64, D, D>::identity())
         .ok_or_else(|| {
-            BaError::RankDeficient(format!("{what} covariance is not positive definite"))
+            BaError::InvalidCovariance(format!("{what} covariance is not positive definite"))
         })?;
     if w.iter().any(|v| !v.is_finite()) {
-        return Err(BaError::RankDeficient(format!(
+        return Err(BaError::InvalidCovariance(format!(
             "{what} covariance is numerically singular"
         )));
     }

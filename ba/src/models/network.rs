@@ -19,6 +19,9 @@ use nalgebra::{DMatrix, Point3, UnitQuaternion};
 
 use super::camera::{io, Affinity, ImagePoint, PointObservation};
 use super::priors::{Distance, Prior};
+use super::sensor_orientation::{
+    add_ins_observations, Boresight, BoresightBlocks, BoresightEstimate, InsObservation,
+};
 use crate::covariance::{covariance, Covariance};
 use crate::error::BaError;
 use crate::manifold::{Euclidean, So3Quaternion, Subset};
@@ -96,6 +99,10 @@ pub struct Network {
     pub io_priors: Vec<IoPrior>,
     /// Priors on projection centres (e.g. GNSS camera positions), σ per axis.
     pub centre_priors: Vec<CentrePrior>,
+    /// The camera's boresight calibration on the INS (needed by `ins_observations`).
+    pub boresight: Option<Boresight>,
+    /// GPS/INS exterior orientations of the images (integrated sensor orientation).
+    pub ins_observations: Vec<InsObservation>,
 }
 
 /// A prior on an image's projection centre (map units).
@@ -135,6 +142,7 @@ pub struct NetworkBlocks {
     pub control_group: GroupId,
     pub distance_group: GroupId,
     pub prior_group: GroupId,
+    pub boresight: Option<BoresightBlocks>,
 }
 
 /// Standard deviations and statistics after an adjustment.
@@ -165,6 +173,8 @@ pub struct AdjustmentResult {
     pub residuals_mm: Vec<[f64; 2]>,
     /// RMS of the image residuals in mm (per coordinate).
     pub image_rms_mm: f64,
+    /// The boresight calibration with σ, correlations and warnings, when the network has one.
+    pub boresight: Option<BoresightEstimate>,
 }
 
 /// `v` is a finite number > 0 (a valid σ).
@@ -400,6 +410,26 @@ impl Network {
                 .in_group(image_group),
             )?;
         }
+        let boresight = match (&self.boresight, self.ins_observations.is_empty()) {
+            (Some(b), _) => {
+                let blocks = b.add_blocks(&mut problem)?;
+                add_ins_observations(
+                    &mut problem,
+                    &self.ins_observations,
+                    &rotations,
+                    &centres,
+                    &blocks,
+                )?;
+                Some(blocks)
+            }
+            (None, true) => None,
+            (None, false) => {
+                return Err(BaError::ResidualBlock {
+                    residual: 0,
+                    message: "GPS/INS observations need a boresight (`Network::boresight`)".into(),
+                })
+            }
+        };
         Ok((
             problem,
             NetworkBlocks {
@@ -411,6 +441,7 @@ impl Network {
                 control_group,
                 distance_group,
                 prior_group,
+                boresight,
             },
         ))
     }
@@ -430,6 +461,9 @@ impl Network {
         for (p, &id) in self.points.iter_mut().zip(&blocks.points) {
             let v = problem.parameters(id);
             p.position = Point3::new(v[0], v[1], v[2]);
+        }
+        if let (Some(b), Some(ids)) = (&mut self.boresight, &blocks.boresight) {
+            b.update_from(problem, ids);
         }
     }
 
@@ -593,6 +627,10 @@ impl Network {
         let (control_cost, control_n) = group_cost(blocks.control_group).unwrap_or((0.0, 0));
         let (distance_cost, distance_n) = group_cost(blocks.distance_group).unwrap_or((0.0, 0));
         let (prior_cost, _) = group_cost(blocks.prior_group).unwrap_or((0.0, 0));
+        let (ins_cost, ins_n) = blocks
+            .boresight
+            .and_then(|b| group_cost(b.group))
+            .unwrap_or((0.0, 0));
         // A prior counts only the parameters it has a σ for.
         let prior_n: usize = self
             .io_priors
@@ -600,10 +638,10 @@ impl Network {
             .map(|p| p.sigma.iter().filter(|s| s.is_some()).count())
             .sum::<usize>()
             + 3 * self.centre_priors.len();
-        let num_observations = image_n + control_n + distance_n + prior_n;
+        let num_observations = image_n + control_n + distance_n + prior_n + ins_n;
         let num_unknowns = summary.num_effective_parameters;
         let redundancy = num_observations.saturating_sub(num_unknowns);
-        let total = 2.0 * (image_cost + control_cost + distance_cost + prior_cost);
+        let total = 2.0 * (image_cost + control_cost + distance_cost + prior_cost + ins_cost);
         let sigma0 = if redundancy > 0 {
             (total / redundancy as f64).sqrt()
         } else {
@@ -714,6 +752,11 @@ impl Network {
             point_sigma,
             residuals_mm,
             image_rms_mm,
+            boresight: self
+                .boresight
+                .as_ref()
+                .zip(blocks.boresight.as_ref())
+                .map(|(b, ids)| b.estimate(ids, q, s2)),
         }
     }
 }
