@@ -346,26 +346,125 @@ pub fn dynamics(
     (f, q)
 }
 
-/// `Φ = I + F T + (F T)²/2` and `Q = (Φ Q_c Φᵀ + Q_c) T / 2` for the velocity and attitude noise
-/// rotated to NED (`Q_c = G q Gᵀ`, `G = C_b^n` for those blocks, identity elsewhere).
+/// Rows of the navigation errors; below them `F` has only its diagonal (Gauss–Markov decay,
+/// zero for random constants), so `Φ` is block upper-triangular with a diagonal lower block.
+pub const NAV: usize = 9;
+
+/// A transition `Φ = [[A, B], [0, diag(d)]]` stored by its blocks: `A` 9 × 9 (navigation),
+/// `B` 9 × m (navigation from the m sensor and other states), `d` the m decay factors. Products
+/// with it cost `O(9²m + 9m²)` instead of the dense `O(n³)` — the structure of `F` that keeps
+/// the 21-state propagation cheap.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition {
+    pub a: nalgebra::SMatrix<f64, NAV, NAV>,
+    pub b: NavRows,
+    pub d: nalgebra::DVector<f64>,
+}
+
+/// A 9 × m matrix (rows: the navigation errors).
+pub type NavRows = nalgebra::OMatrix<f64, nalgebra::Const<NAV>, nalgebra::Dyn>;
+
+impl Transition {
+    pub fn identity(n: usize) -> Self {
+        Self {
+            a: nalgebra::SMatrix::identity(),
+            b: NavRows::zeros(n - NAV),
+            d: nalgebra::DVector::from_element(n - NAV, 1.0),
+        }
+    }
+
+    /// `I + F T + (F T)²/2` from a dense `F` of the structure above.
+    pub fn from_dynamics(f: &DMatrix<f64>, interval: f64) -> Self {
+        let m = f.nrows() - NAV;
+        let a1: nalgebra::SMatrix<f64, NAV, NAV> = f.fixed_view::<NAV, NAV>(0, 0) * interval;
+        let b1: NavRows = f.fixed_rows::<NAV>(0).columns(NAV, m) * interval;
+        let d1 = nalgebra::DVector::from_fn(m, |k, _| f[(NAV + k, NAV + k)] * interval);
+        // (FT)² = [[a1², a1 b1 + b1 diag(d1)], [0, diag(d1²)]].
+        let mut b1d1 = b1.clone();
+        for (k, mut col) in b1d1.column_iter_mut().enumerate() {
+            col *= d1[k];
+        }
+        let b = &b1 + (a1 * &b1 + b1d1) * 0.5;
+        Self {
+            a: nalgebra::SMatrix::identity() + a1 + a1 * a1 * 0.5,
+            b,
+            d: d1.map(|x| 1.0 + x + 0.5 * x * x),
+        }
+    }
+
+    /// `Φ X Φᵀ` for a symmetric `X` (the result symmetrised).
+    pub fn sandwich(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = x.nrows();
+        let m = n - NAV;
+        let x11: nalgebra::SMatrix<f64, NAV, NAV> = x.fixed_view::<NAV, NAV>(0, 0).into_owned();
+        let x12: NavRows = x.fixed_rows::<NAV>(0).columns(NAV, m).into_owned();
+        let x22 = x.view((NAV, NAV), (m, m));
+        // Row blocks of Φ X: [A X11 + B X21, A X12 + B X22] and [D X21, D X22].
+        let top_left = self.a * x11 + &self.b * x12.transpose();
+        let top_right = self.a * x12 + &self.b * x22;
+        let mut out = DMatrix::zeros(n, n);
+        let new11 = top_left * self.a.transpose() + &top_right * self.b.transpose();
+        let mut new12 = top_right;
+        for (k, mut col) in new12.column_iter_mut().enumerate() {
+            col *= self.d[k];
+        }
+        out.fixed_view_mut::<NAV, NAV>(0, 0)
+            .copy_from(&((new11 + new11.transpose()) * 0.5));
+        out.view_mut((0, NAV), (NAV, m)).copy_from(&new12);
+        out.view_mut((NAV, 0), (m, NAV))
+            .copy_from(&new12.transpose());
+        for i in 0..m {
+            for j in 0..m {
+                out[(NAV + i, NAV + j)] = self.d[i] * x22[(i, j)] * self.d[j];
+            }
+        }
+        out
+    }
+
+    /// `self · earlier` (apply `earlier` first).
+    pub fn after(&self, earlier: &Transition) -> Transition {
+        let mut b2d1 = self.b.clone();
+        for (k, mut col) in b2d1.column_iter_mut().enumerate() {
+            col *= earlier.d[k];
+        }
+        Transition {
+            a: self.a * earlier.a,
+            b: self.a * &earlier.b + b2d1,
+            d: self.d.component_mul(&earlier.d),
+        }
+    }
+
+    /// The dense n × n matrix.
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        let m = self.d.len();
+        let mut out = DMatrix::zeros(NAV + m, NAV + m);
+        out.fixed_view_mut::<NAV, NAV>(0, 0).copy_from(&self.a);
+        out.view_mut((0, NAV), (NAV, m)).copy_from(&self.b);
+        for k in 0..m {
+            out[(NAV + k, NAV + k)] = self.d[k];
+        }
+        out
+    }
+}
+
+/// `Φ` ([`Transition::from_dynamics`]) and `Q = (Φ Q_c Φᵀ + Q_c) T / 2` for the velocity and
+/// attitude noise rotated to NED (`Q_c = G q Gᵀ`, `G = C_b^n` for those blocks, identity
+/// elsewhere).
 pub fn discretize(
     layout: &StateLayout,
     f: &DMatrix<f64>,
     q: &[f64],
     rot_nav_from_body: &Matrix3<f64>,
     interval: f64,
-) -> (DMatrix<f64>, DMatrix<f64>) {
-    let n = layout.dim;
-    let ft = f * interval;
-    let mut phi = DMatrix::identity(n, n) + &ft;
-    phi += &ft * &ft * 0.5;
+) -> (Transition, DMatrix<f64>) {
+    let phi = Transition::from_dynamics(f, interval);
     let mut qc = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(q));
     for offset in [layout.vel, layout.att] {
         let d = Matrix3::from_diagonal(&Vector3::new(q[offset], q[offset + 1], q[offset + 2]));
         let rotated = rot_nav_from_body * d * rot_nav_from_body.transpose();
         set_block(&mut qc, offset, offset, &rotated);
     }
-    let mut qd = &phi * &qc * phi.transpose();
+    let mut qd = phi.sandwich(&qc);
     qd += &qc;
     qd *= 0.5 * interval;
     (phi, qd)
@@ -452,6 +551,30 @@ mod tests {
         out
     }
 
+    /// The block products equal the dense ones.
+    #[test]
+    fn structured_transition_equals_the_dense_products() {
+        let layout = StateLayout::new(StateSelection::FULL);
+        let n = layout.dim;
+        let mut f = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01 - 0.05);
+        for i in NAV..n {
+            for j in 0..n {
+                if i != j {
+                    f[(i, j)] = 0.0;
+                }
+            }
+        }
+        let x = DMatrix::from_fn(n, n, |i, j| 1.0 / (1.0 + i as f64 + j as f64));
+        let t = 0.1;
+        let phi = Transition::from_dynamics(&f, t);
+        let ft = &f * t;
+        let dense = DMatrix::identity(n, n) + &ft + &ft * &ft * 0.5;
+        assert!((phi.to_dense() - &dense).amax() < 1e-15);
+        assert!((phi.sandwich(&x) - &dense * &x * dense.transpose()).amax() < 1e-14);
+        let other = Transition::from_dynamics(&(&f * 0.5), 0.3);
+        assert!((phi.after(&other).to_dense() - &dense * other.to_dense()).amax() < 1e-14);
+    }
+
     /// `Φ` from the analytic `F` matches central differences of the discrete mechanization in
     /// every navigation row and every column, each state scaled by a typical error.
     #[test]
@@ -496,7 +619,7 @@ mod tests {
             };
             let (f, q) = dynamics(&e, &layout, &imu, &gravity, &inputs);
             let (step, _) = discretize(&layout, &f, &q, &rot, DT);
-            phi = step * phi;
+            phi = step.to_dense() * phi;
             state = mechanize(&e, &state, &prev, &inc);
             prev = inc;
         }

@@ -18,6 +18,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
 
 use crate::error_state::{
     discretize, dynamics, DynamicsInputs, GravityNoise, ImuNoise, StateLayout, StateSelection,
+    Transition,
 };
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::kalman::{KalmanError, KalmanFilter, CHI2_999};
@@ -319,7 +320,7 @@ struct Filter<'a> {
     sensors: SensorEstimate,
     sums: StepSums,
     /// Φ accumulated since the last kept epoch, and that epoch's time.
-    phi_since_kept: DMatrix<f64>,
+    phi_since_kept: Transition,
     last_kept_time: f64,
     /// The latest compensated body rate (rad/s), for the velocity lever-arm term.
     rate_in_body: Vector3<f64>,
@@ -369,7 +370,7 @@ impl<'a> Filter<'a> {
             state: init.state,
             sensors,
             sums: StepSums::zero(),
-            phi_since_kept: DMatrix::identity(n, n),
+            phi_since_kept: Transition::identity(n),
             last_kept_time: init.state.time,
             rate_in_body: Vector3::zeros(),
             pass: ForwardPass {
@@ -435,10 +436,9 @@ impl<'a> Filter<'a> {
             &inputs,
         );
         let (phi, qd) = discretize(&self.layout, &f, &q, &inputs.rot_nav_from_body, t);
-        self.kf.p = &phi * &self.kf.p * phi.transpose() + qd;
-        self.kf.p = (&self.kf.p + self.kf.p.transpose()) * 0.5;
+        self.kf.p = phi.sandwich(&self.kf.p) + qd;
         if o.keep_for_smoother {
-            self.phi_since_kept = &phi * &self.phi_since_kept;
+            self.phi_since_kept = phi.after(&self.phi_since_kept);
         }
         let decay_imu = (-t / o.imu_noise.correlation_time).exp();
         self.sensors.gyro_bias *= decay_imu;
@@ -595,7 +595,8 @@ impl<'a> Filter<'a> {
             state_index: self.pass.states.len() - 1,
             predicted,
             updated: self.kf.p.clone(),
-            transition: std::mem::replace(&mut self.phi_since_kept, DMatrix::identity(n, n)),
+            transition: std::mem::replace(&mut self.phi_since_kept, Transition::identity(n))
+                .to_dense(),
             correction,
         });
         self.last_kept_time = self.state.time;
