@@ -6,6 +6,9 @@
 //! gives the same scene for the same seed on every machine and thread count.
 //!
 //! Today: [`bal_scene`], a BAL-style scene (Snavely cameras around a point cloud) for the
-//! solver tests and `orient demo`.
+//! solver tests and `orient demo`; [`aims`], the seed's AIMS airborne block flown through the
+//! navigation core (simulated IMU + GNSS → filter and smoother → the trajectory at every
+//! exposure) with a true boresight, offset, lever arm, time offset and GNSS strip shifts.
 
+pub mod aims;
 pub mod bal_scene;

@@ -1,0 +1,1332 @@
+//! An AIMS-like airborne photogrammetric mission (seed §6–8): a 4K×4K medium-format digital
+//! camera with an LN-100-class IMU and 1 Hz GNSS, ~300 m above gently undulating terrain, a
+//! block of parallel strips with 60 % forward / 30 % side overlap plus cross strips — with a
+//! trajectory that comes from the navigation core: plan → truth and ideal IMU increments
+//! ([`orient_ins::trajectory`]) → IMU errors and gravity disturbance, GNSS fixes with the lever
+//! arm and a per-strip shift ([`orient_ins::sensors`]) → GNSS/INS filter and RTS smoother
+//! ([`orient_ins::integration`], [`orient_ins::smoother`]) → a [`NavSample`] at every exposure.
+//! Ground points (tie points, control points, check points) on an analytic DEM are imaged with
+//! the photogrammetric camera of `orient_ba` ([`sensor_point_from_ideal`]) and seeded noise.
+//!
+//! ## Frames and conventions (DESIGN.md §3)
+//!
+//! * `map`: the local ENU tangent plane of [`AimsMission::frame`], origin on the ellipsoid
+//!   (height 0) at the block centre [`AimsSpec::block_centre`]. The terrain, the points and the
+//!   projection centres are in this frame; the terrain height is the map `z` (tangent-plane
+//!   up), so at 1 km from the origin it sits ~8 cm above the ellipsoidal height of the same value.
+//! * `nav`: NED at the vehicle (what the INS gives); `rot_map_from_nav` at a position is
+//!   `R_enu0←ecef · R_ecef←ned(φ, λ)` — it holds the convergence of the verticals between the
+//!   vehicle and the origin ([`rot_map_from_nav`]).
+//! * `body`: the IMU, x forward, y right, z down. `cam`: x right, y up in the image, z towards
+//!   the viewer (the camera looks along −z).
+//! * Nominal mounting ([`nominal_rot_body_from_cam`]): the standard nadir mounting of aerial
+//!   photogrammetry — image x along the flight direction, the camera looking down:
+//!   `cam x = body x`, `cam y = −body y` (to port), `cam z = −body z` (up), i.e. a 180° rotation
+//!   about body x, `diag(1, −1, −1)`. The true boresight is
+//!   `rot_body_from_cam = nominal · Exp(δ)` with the small misalignment `δ` (rad, about the cam
+//!   axes) of [`AimsSpec::boresight_misalignment`].
+//! * Georeferencing (seed eq. 6–7): `X0 = pos_ins_in_map + R_map←body · boresight_offset_in_body`,
+//!   `R_map←cam = R_map←body · R_body←cam`, `R_map←body = R_map←nav(pos) · C_b^n`.
+//! * Time: every time is GPS time in seconds from the start of the plan. An image's recorded
+//!   camera time is `time_camera`; the INS (and the physical exposure) time is
+//!   `t_ins = t_camera + time_offset` ([`AimsSpec::time_offset`]). The truth camera pose is the
+//!   truth INS pose at `t_ins`; the smoothed [`NavSample`] handed to the adjustment is taken at
+//!   `t_camera` — what a processing chain that does not know the offset would do.
+//! * GNSS: fixes of the antenna at `p_imu + C_b^n l^b` ([`AimsSpec::lever_arm_in_body`]) with
+//!   white noise, plus a per-strip shift ([`AimsStrip::gnss_shift_in_map`]): constant over the
+//!   strip's straight segment ([`AimsStrip::straight`]), blended linearly through the turns
+//!   between strips ([`AimsMission::gnss_shift_at`]). (A step at the turn would be refused by
+//!   the filter's χ² gate for several epochs.)
+//! * Image coordinates: the sensor frame of `orient_ba::models::camera` — mm from the outer
+//!   top-left corner of the sensor, x right, y down; the principal point is stated there.
+//!
+//! ## The flight
+//!
+//! A lead-in (straight, then an S-turn of ±90° as a calibration manoeuvre, then a run-in),
+//! the main strips flown alternately in opposite directions, joined by coordinated
+//! 180° procedure turns of the "bulb" type (turn away by α, then turn 180° + α towards the next
+//! strip; α calibrated so the aircraft lands on the next strip line; a racetrack with a straight
+//! leg when the strips are too far apart for a bulb), a 270° loop onto the first cross strip
+//! (at the end of the block where the main strips finish) and a bulb turn onto the second.
+//! Each connector is calibrated by simulating the plan with the navigation core itself, so the
+//! strips are where the aircraft really flies (to a few cm at the strip centres; a constant
+//! heading is a rhumb line, which bows by ~6 cm over a 2 km strip). Exposures are at equal time
+//! intervals `base / speed` along each strip, the first when the aircraft crosses the strip's
+//! first exposure station; `base = (1 − forward_overlap) · footprint`.
+//!
+//! ## The default mission (seed 20010461, measured)
+//!
+//! 1164 s of flight at 200 Hz; 4 strips of 15 images and 2 cross strips of 7 (74 images, base
+//! 143 m every 2.04 s, strips 250 m apart, GSD 8.7 cm); 989 points (961 tie, 8 control, 20
+//! check), 3661 observations, 34–55 points per image, consecutive images sharing 63 % of
+//! their points; smoothed NavSample at the exposures against truth + strip shift: position
+//! RMS ~4 mm per axis, attitude RMS 1.3–1.9″ (smoother σ 3.5 mm, 1.1–1.2″). About 3 s to
+//! simulate in release (`testranges/tests/aims.rs` prints all of it).
+
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::ops::Range;
+
+use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
+use orient_ba::models::camera::{io, sensor_point_from_ideal};
+use orient_ins::error_state::GravityNoise;
+use orient_ins::integration::{
+    run_forward, InitialState, IntegrationOptions, Measurement, SensorEstimate,
+};
+use orient_ins::mechanization::{ImuIncrement, NavState};
+use orient_ins::sensors::{
+    add_gravity_disturbance, corrupt_imu, simulate_gnss, simulate_gravity_disturbance, GnssFix,
+    GnssSpec, ImuErrorTruth, ImuGrade,
+};
+use orient_ins::smoother::smooth;
+use orient_ins::trajectory::{simulate_consistent, Plan, Segment};
+use orient_ins::{
+    exp_so3, rot_ecef_from_ned, Ellipsoid, Geodetic, LocalFrame, NavSample, Trajectory,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Arcseconds per radian.
+const ARCSEC: f64 = 206_264.806_247_096_36;
+/// The ellipsoid of the mission (GNSS, INS and map frame).
+pub const ELLIPSOID: Ellipsoid = Ellipsoid::WGS84;
+/// Seconds of straight flight the planner appends after a connector to see where it ends
+/// (longer than the transition, so the aircraft is in steady straight flight by then).
+const PROBE: f64 = 15.0;
+/// Length of the straight the planner simulates after a connector (s): long enough to reach the
+/// centre of the next strip.
+const PROBE_STRAIGHT: f64 = 300.0;
+/// IMU rate of the planner's trial simulations (Hz): position error ≪ 1 cm over a turn.
+const PLANNING_RATE: f64 = 20.0;
+
+/// What to simulate. [`Default`] is the seed's AIMS airborne case (§8.2, Tables 6, 9): the
+/// BigShot 4K×4K CCD (15 µm) with the Distagon 50 mm lens calibrated as in Table 6
+/// (calibration 1), an LN-100-class IMU, 1 Hz GNSS with σ 2 cm, 300 m above ground
+/// (GSD ≈ 9 cm), 70 m/s, 4 strips of 2 km plus 2 cross strips.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AimsSpec {
+    /// Columns, rows (px).
+    pub image_size_px: [usize; 2],
+    pub pixel_pitch_mm: f64,
+    /// Camera constant c (mm).
+    pub focal_mm: f64,
+    /// Principal point minus the sensor centre, in the sensor frame (mm, x right, y down).
+    pub principal_point_offset_mm: [f64; 2],
+    /// K1 (mm⁻²), K2 (mm⁻⁴), K3 (mm⁻⁶), P1, P2 (mm⁻¹), B1, B2 — the order of
+    /// [`orient_ba::models::camera::io`] from K1 on.
+    pub distortion: [f64; 7],
+
+    /// Latitude and longitude of the block centre = the map origin (its height is ignored: the
+    /// origin is on the ellipsoid).
+    pub block_centre: Geodetic,
+    /// Heading of the first strip (rad, from north clockwise); the strips lie to its right.
+    pub strip_heading: f64,
+    /// Flying height above the mean terrain height (m).
+    pub flying_height_m: f64,
+    /// The terrain ([`AimsSpec::terrain_height`]) lies in `[base, base + relief]` (m, map z).
+    pub terrain_base_m: f64,
+    pub terrain_relief_m: f64,
+    /// Speed over ground (m/s).
+    pub speed: f64,
+    pub forward_overlap: f64,
+    pub side_overlap: f64,
+    pub num_strips: usize,
+    /// 0, 1 or 2 cross strips, perpendicular to the strips and as long as the block is wide.
+    pub num_cross_strips: usize,
+    /// Distance between the first and last exposure stations of a strip (rounded up to whole
+    /// bases) (m).
+    pub strip_length_m: f64,
+    /// Distance of the cross strips from the ends of the block, as a fraction of the strip length.
+    pub cross_strip_inset: f64,
+    /// Rate of the coordinated turns (rad/s; 3 °/s: bank ≈ 20° at 70 m/s).
+    pub turn_rate: f64,
+    /// Length of the smooth transitions between plan segments (s).
+    pub transition: f64,
+    /// Straight flight before the S-turn of the lead-in (s).
+    pub lead_in: f64,
+    /// Straight flight from the end of the lead-in's S-turn to the first exposure (s).
+    pub lead_in_run: f64,
+    /// Straight flight after the last exposure of each strip before the turn (s).
+    pub run_out: f64,
+
+    /// The boresight misalignment δ (rad, rotation vector about the cam axes):
+    /// `rot_body_from_cam = nominal_rot_body_from_cam() · Exp(δ)`.
+    pub boresight_misalignment: Vector3<f64>,
+    /// The camera projection centre in the body frame (m), `b_BINS` of seed eq. 7.
+    pub boresight_offset_in_body: Vector3<f64>,
+    /// The GNSS antenna phase centre in the body frame (m).
+    pub lever_arm_in_body: Vector3<f64>,
+    /// `t_ins = t_camera + time_offset` (s).
+    pub time_offset: f64,
+    /// σ of each component of the per-strip GNSS shift (m, map axes), drawn from the seed.
+    pub strip_shift_sigma: f64,
+
+    pub imu_grade: ImuGrade,
+    /// IMU rate (Hz).
+    pub imu_rate: f64,
+    /// The true gravity disturbance (`None`: normal gravity is the truth).
+    pub gravity_disturbance: Option<GravityNoise>,
+    /// GNSS fix interval (s) and σ north, east, down (m).
+    pub gnss_interval: f64,
+    pub gnss_sigma_ned: [f64; 3],
+
+    /// Spacing of the tie-point grid (m) and the jitter of each point (uniform, ± this fraction
+    /// of the spacing, per axis). Only grid points seen in two or more images are kept.
+    pub tie_spacing_m: f64,
+    pub tie_jitter: f64,
+    /// Check points, uniform over the block (seeded). There are always 8 control points: the
+    /// four block corners, the middles of the outer strips and two in the block interior.
+    pub num_check_points: usize,
+    /// σ of the image-coordinate noise per axis (px); 0 gives exact observations.
+    pub image_noise_px: f64,
+}
+
+impl Default for AimsSpec {
+    fn default() -> Self {
+        Self {
+            image_size_px: [4096, 4096],
+            pixel_pitch_mm: 0.015,
+            focal_mm: 51.568,
+            principal_point_offset_mm: [0.005, -0.003],
+            distortion: [-2.77e-5, 1.44e-8, 0.0, 0.0, 0.0, 0.0, 0.0],
+            block_centre: Geodetic::from_degrees(40.0, -83.0, 0.0),
+            strip_heading: 70f64.to_radians(),
+            flying_height_m: 300.0,
+            terrain_base_m: 0.0,
+            terrain_relief_m: 20.0,
+            speed: 70.0,
+            forward_overlap: 0.6,
+            side_overlap: 0.3,
+            num_strips: 4,
+            num_cross_strips: 2,
+            strip_length_m: 2000.0,
+            cross_strip_inset: 0.1,
+            turn_rate: 3f64.to_radians(),
+            transition: 10.0,
+            lead_in: 60.0,
+            lead_in_run: 30.0,
+            run_out: 10.0,
+            boresight_misalignment: Vector3::new(0.25, -0.15, 0.35).map(f64::to_radians),
+            boresight_offset_in_body: Vector3::new(0.1, 0.05, 0.3),
+            lever_arm_in_body: Vector3::new(0.0, 0.0, -1.5),
+            time_offset: 0.003,
+            strip_shift_sigma: 0.03,
+            imu_grade: ImuGrade::NAVIGATION,
+            imu_rate: 200.0,
+            gravity_disturbance: Some(GravityNoise::NORMAL_GRAVITY),
+            gnss_interval: 1.0,
+            gnss_sigma_ned: [0.02; 3],
+            tie_spacing_m: 50.0,
+            tie_jitter: 0.25,
+            num_check_points: 20,
+            image_noise_px: 0.5,
+        }
+    }
+}
+
+/// `rot_body_from_cam` of the nominal nadir mounting: image x forward, camera looking down
+/// (`diag(1, −1, −1)`; see the module doc).
+pub fn nominal_rot_body_from_cam() -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
+}
+
+/// `rot_map_from_nav` at `position`: NED at the vehicle → ENU of `frame` through ECEF (holds
+/// the convergence of the verticals).
+pub fn rot_map_from_nav(frame: &LocalFrame, position: &Geodetic) -> Matrix3<f64> {
+    frame.rot_ecef_from_enu().transpose() * rot_ecef_from_ned(position.lat, position.lon)
+}
+
+impl AimsSpec {
+    /// The terrain height (map z, m) at map `(east, north)`: three smooth undulations with
+    /// wavelengths of 0.45–1.7 km (slopes ≤ ~8 %), in `[terrain_base_m, terrain_base_m +
+    /// terrain_relief_m]`.
+    pub fn terrain_height(&self, east: f64, north: f64) -> f64 {
+        let f = 0.55 * (TAU * east / 1700.0 + 0.4).sin() * (TAU * north / 1300.0 - 0.7).cos()
+            + 0.30 * (TAU * (east + 0.6 * north) / 900.0 + 1.1).sin()
+            + 0.15 * (TAU * (0.8 * east - north) / 450.0).cos();
+        self.terrain_base_m + self.terrain_relief_m * 0.5 * (1.0 + f)
+    }
+
+    /// The true interior orientation in the block order of [`io`] (mm): c, the principal point
+    /// in the sensor frame, the distortion.
+    pub fn iop(&self) -> [f64; io::SIZE] {
+        let mut iop = [0.0; io::SIZE];
+        iop[io::C] = self.focal_mm;
+        iop[io::XP] = self.sensor_size_mm()[0] / 2.0 + self.principal_point_offset_mm[0];
+        iop[io::YP] = self.sensor_size_mm()[1] / 2.0 + self.principal_point_offset_mm[1];
+        iop[io::K1..].copy_from_slice(&self.distortion);
+        iop
+    }
+
+    /// Width and height of the sensor (mm).
+    pub fn sensor_size_mm(&self) -> [f64; 2] {
+        [
+            self.image_size_px[0] as f64 * self.pixel_pitch_mm,
+            self.image_size_px[1] as f64 * self.pixel_pitch_mm,
+        ]
+    }
+
+    /// The true `rot_body_from_cam`.
+    pub fn rot_body_from_cam(&self) -> Matrix3<f64> {
+        nominal_rot_body_from_cam() * exp_so3(&self.boresight_misalignment)
+    }
+
+    /// The block layout this spec asks for.
+    pub fn geometry(&self) -> BlockGeometry {
+        let sensor = self.sensor_size_mm();
+        let scale = self.flying_height_m / self.focal_mm;
+        // Image x is along the flight direction (nominal mounting).
+        let footprint_m = [sensor[0] * scale, sensor[1] * scale];
+        let base_m = (1.0 - self.forward_overlap) * footprint_m[0];
+        let strip_spacing_m = (1.0 - self.side_overlap) * footprint_m[1];
+        let images = |length: f64| (length / base_m - 1e-9).ceil().max(0.0) as usize + 1;
+        let strip_offsets_m = (0..self.num_strips)
+            .map(|k| (k as f64 - (self.num_strips as f64 - 1.0) / 2.0) * strip_spacing_m)
+            .collect();
+        let width = (self.num_strips.max(1) - 1) as f64 * strip_spacing_m;
+        // The first cross strip is at the end of the block where the last main strip finishes.
+        let end = if self.num_strips % 2 == 1 { 1.0 } else { -1.0 };
+        let at = (0.5 - self.cross_strip_inset) * self.strip_length_m;
+        let cross_strip_offsets_m = [end * at, -end * at][..self.num_cross_strips.min(2)].to_vec();
+        BlockGeometry {
+            footprint_m,
+            gsd_m: self.pixel_pitch_mm * scale,
+            base_m,
+            exposure_interval: base_m / self.speed,
+            strip_spacing_m,
+            images_per_strip: images(self.strip_length_m),
+            images_per_cross_strip: images(width),
+            strip_offsets_m,
+            cross_strip_offsets_m,
+            flight_height: self.terrain_base_m + 0.5 * self.terrain_relief_m + self.flying_height_m,
+        }
+    }
+}
+
+/// The layout of the block derived from a spec, in block coordinates `(u, v)`: u along the
+/// first strip's heading, v to its right, origin at the block centre (the map origin).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockGeometry {
+    /// Ground footprint of an image at the mean terrain, along track (image x) and across (m).
+    pub footprint_m: [f64; 2],
+    /// Ground sample distance at the mean terrain (m).
+    pub gsd_m: f64,
+    pub base_m: f64,
+    /// Time between exposures (s).
+    pub exposure_interval: f64,
+    pub strip_spacing_m: f64,
+    pub images_per_strip: usize,
+    pub images_per_cross_strip: usize,
+    /// v of each main strip (m).
+    pub strip_offsets_m: Vec<f64>,
+    /// u of each cross strip (m).
+    pub cross_strip_offsets_m: Vec<f64>,
+    /// Ellipsoidal height of the flight (m).
+    pub flight_height: f64,
+}
+
+/// Main strip or cross strip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StripKind {
+    Main,
+    Cross,
+}
+
+/// One strip of the mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AimsStrip {
+    pub kind: StripKind,
+    /// Heading flown (rad, from north clockwise, at the block centre).
+    pub heading: f64,
+    /// Its images in [`AimsMission::images`].
+    pub images: Range<usize>,
+    /// The straight segment of the plan the strip is flown on (s, from the end of the turn's
+    /// transition): the GNSS fixes in it carry exactly this strip's shift.
+    pub straight: (f64, f64),
+    /// The shift added to the GNSS fixes of the strip (m, map axes E, N, U) — the truth of a
+    /// per-strip GNSS shift parameter.
+    pub gnss_shift_in_map: Vector3<f64>,
+}
+
+/// A navigation sample in the map frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapNavSample {
+    /// GPS time (s).
+    pub time: f64,
+    /// INS (body origin) position in map (m).
+    pub pos_in_map: Vector3<f64>,
+    pub rot_map_from_body: Matrix3<f64>,
+    pub vel_in_map: Vector3<f64>,
+    /// `ω_mb^b`: angular rate of the body relative to the (Earth-fixed) map frame (rad/s),
+    /// `ω_nb^b + C_n^b ω_en^n`.
+    pub rate_in_body: Vector3<f64>,
+    /// Covariance of (position in map E, N, U in m; attitude error about the body axes in rad,
+    /// `R_map←body,true ≈ R_map←body · Exp(δθ)`), when known: the NavSample's (position NED,
+    /// attitude NED) covariance rotated by `blockdiag(R_map←nav, C_n^b)`.
+    pub covariance: Option<Matrix6<f64>>,
+}
+
+/// `sample` (geodetic / NED, as the INS gives it) in the map frame of `frame`.
+pub fn nav_sample_in_map(frame: &LocalFrame, sample: &NavSample) -> MapNavSample {
+    let e = &frame.ellipsoid;
+    let r_mn = rot_map_from_nav(frame, &sample.position);
+    let c_bn = *sample.rot_nav_from_body.to_rotation_matrix().matrix();
+    let transport = e.transport_rate_in_ned(
+        sample.position.lat,
+        sample.position.height,
+        &sample.vel_in_ned,
+    );
+    let covariance = sample.covariance.map(|p| {
+        let mut t = Matrix6::zeros();
+        t.fixed_view_mut::<3, 3>(0, 0).copy_from(&r_mn);
+        t.fixed_view_mut::<3, 3>(3, 3).copy_from(&c_bn.transpose());
+        let c = t * p * t.transpose();
+        (c + c.transpose()) * 0.5
+    });
+    MapNavSample {
+        time: sample.time,
+        pos_in_map: frame.geodetic_to_enu(&sample.position).coords,
+        rot_map_from_body: r_mn * c_bn,
+        vel_in_map: r_mn * sample.vel_in_ned,
+        rate_in_body: sample.rate_in_body + c_bn.transpose() * transport,
+        covariance,
+    }
+}
+
+/// One image: when, on which strip, its true exterior orientation and what the navigation
+/// gives for it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AimsImage {
+    pub strip: usize,
+    pub index_in_strip: usize,
+    /// Recorded camera time (s).
+    pub time_camera: f64,
+    /// `time_camera + time_offset`: the INS time of the exposure (s).
+    pub time_ins: f64,
+    /// True `rot_cam_from_map` (R of the collinearity equations).
+    pub rot_cam_from_map: Matrix3<f64>,
+    /// True projection centre X0 in map (m).
+    pub projection_centre_in_map: Vector3<f64>,
+    /// The true INS state at `time_ins` (no covariance).
+    pub truth_ins: NavSample,
+    pub truth_ins_in_map: MapNavSample,
+    /// The smoothed GNSS/INS solution at `time_camera` (geodetic / NED, with the smoother's
+    /// diagonal covariance of position NED and attitude NED).
+    pub nav: NavSample,
+    pub nav_in_map: MapNavSample,
+}
+
+impl AimsImage {
+    /// True `rot_cam_from_map` as a unit quaternion `[w, x, y, z]` (the block of
+    /// `orient_ba::models::camera::ImagePoint`).
+    pub fn quaternion_cam_from_map(&self) -> [f64; 4] {
+        let q = UnitQuaternion::from_matrix(&self.rot_cam_from_map);
+        [q.w, q.i, q.j, q.k]
+    }
+}
+
+/// What a ground point is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointKind {
+    Tie,
+    /// Ground control point.
+    Control,
+    Check,
+}
+
+/// A ground point on the terrain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AimsPoint {
+    /// Tie points 1, 2, …; control points 100001, …; check points 200001, ….
+    pub id: u32,
+    pub kind: PointKind,
+    pub point_in_map: Vector3<f64>,
+}
+
+/// One image observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AimsObservation {
+    /// Index into [`AimsMission::images`] and [`AimsMission::points`].
+    pub image: usize,
+    pub point: usize,
+    /// Measured sensor-frame coordinates (mm, with noise): the input of
+    /// `orient_ba::models::camera::ImagePoint`.
+    pub sensor_mm: [f64; 2],
+    /// The same without noise.
+    pub sensor_mm_truth: [f64; 2],
+}
+
+/// A simulated mission with its truth. Everything is seeded by [`AimsMission::seed`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct AimsMission {
+    pub spec: AimsSpec,
+    pub seed: u64,
+    pub geometry: BlockGeometry,
+    /// The map frame: ENU, origin at the block centre on the ellipsoid.
+    pub frame: LocalFrame,
+    /// True interior orientation ([`io`] order, mm).
+    pub iop: [f64; io::SIZE],
+    pub image_size_px: [usize; 2],
+    pub pixel_pitch_mm: f64,
+    /// True system calibration.
+    pub rot_body_from_cam: Matrix3<f64>,
+    pub boresight_offset_in_body: Vector3<f64>,
+    pub lever_arm_in_body: Vector3<f64>,
+    /// `t_ins = t_camera + time_offset` (s).
+    pub time_offset: f64,
+    /// Main strips first, then the cross strips, in flight order.
+    pub strips: Vec<AimsStrip>,
+    pub images: Vec<AimsImage>,
+    pub points: Vec<AimsPoint>,
+    /// Image-major, points in increasing index within an image.
+    pub observations: Vec<AimsObservation>,
+    /// The flight plan.
+    pub plan: Plan,
+    /// The true trajectory at every IMU epoch (`k / imu_rate`).
+    pub truth: Vec<NavState>,
+    /// The raw IMU increments (with the grade's errors and the gravity disturbance).
+    pub imu: Vec<ImuIncrement>,
+    pub imu_errors: ImuErrorTruth,
+    /// The GNSS antenna fixes given to the filter (noise, lever arm, strip shifts).
+    pub gnss: Vec<GnssFix>,
+    /// GNSS updates of the forward filter, and how many the χ² gate refused.
+    pub gnss_updates: usize,
+    pub gnss_rejected: usize,
+}
+
+/// A NavSample at `t` from a sequence of states (with optional σ of the 9 navigation states):
+/// the two states around `t`, their body rates `ω_nb^b` by central differences of the attitude,
+/// and the Hermite interpolation of [`Trajectory::sample_at`].
+fn sample_states(states: &[NavState], sigma: Option<&[[f64; 9]]>, t: f64) -> NavSample {
+    let n = states.len();
+    assert!(
+        n >= 2 && t >= states[0].time && t <= states[n - 1].time,
+        "time {t} outside the trajectory"
+    );
+    let k = states.partition_point(|s| s.time <= t).clamp(1, n - 1);
+    let rate = |i: usize| {
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let (qa, qb) = (states[a].rot_nav_from_body, states[b].rot_nav_from_body);
+        (qa.inverse() * qb).scaled_axis() / (states[b].time - states[a].time)
+    };
+    let sample = |i: usize| {
+        let s = &states[i];
+        NavSample {
+            time: s.time,
+            position: s.position,
+            vel_in_ned: s.vel_in_ned,
+            rot_nav_from_body: s.rot_nav_from_body,
+            rate_in_body: rate(i),
+            covariance: sigma.map(|sig| {
+                let d = sig[i];
+                Matrix6::from_diagonal(&nalgebra::Vector6::new(
+                    d[0] * d[0],
+                    d[1] * d[1],
+                    d[2] * d[2],
+                    d[6] * d[6],
+                    d[7] * d[7],
+                    d[8] * d[8],
+                ))
+            }),
+        }
+    };
+    let traj = Trajectory::new(ELLIPSOID, vec![sample(k - 1), sample(k)], f64::INFINITY)
+        .expect("increasing times");
+    traj.sample_at(t).expect("inside the two samples")
+}
+
+impl AimsMission {
+    /// The true INS state at any time of the mission (interpolated at the IMU rate).
+    pub fn truth_at(&self, time: f64) -> NavSample {
+        sample_states(&self.truth, None, time)
+    }
+
+    /// Sensor-frame coordinates (mm, distorted by the true IO) of a map point in image `image`
+    /// with the true orientation; `None` behind the camera or far outside the frame.
+    pub fn project(&self, image: usize, point_in_map: &Vector3<f64>) -> Option<[f64; 2]> {
+        let im = &self.images[image];
+        project(
+            &self.iop,
+            self.spec.sensor_size_mm(),
+            &im.rot_cam_from_map,
+            &im.projection_centre_in_map,
+            point_in_map,
+        )
+    }
+
+    /// Whether sensor coordinates (mm) fall on the sensor.
+    pub fn in_frame(&self, sensor_mm: [f64; 2]) -> bool {
+        in_frame(self.spec.sensor_size_mm(), sensor_mm)
+    }
+
+    /// The GNSS shift (m, map axes) in the fixes at time `t`: each strip's
+    /// [`AimsStrip::gnss_shift_in_map`] over its straight, blended linearly in the turns.
+    pub fn gnss_shift_at(&self, t: f64) -> Vector3<f64> {
+        let straights: Vec<(f64, f64)> = self.strips.iter().map(|s| s.straight).collect();
+        let shifts: Vec<Vector3<f64>> = self.strips.iter().map(|s| s.gnss_shift_in_map).collect();
+        shift_at(&straights, &shifts, t)
+    }
+
+    /// Indices of the points observed in image `image`.
+    pub fn points_of_image(&self, image: usize) -> Vec<usize> {
+        self.observations
+            .iter()
+            .filter(|o| o.image == image)
+            .map(|o| o.point)
+            .collect()
+    }
+}
+
+fn in_frame(size: [f64; 2], s: [f64; 2]) -> bool {
+    s[0] >= 0.0 && s[0] <= size[0] && s[1] >= 0.0 && s[1] <= size[1]
+}
+
+fn project(
+    iop: &[f64; io::SIZE],
+    size: [f64; 2],
+    rot_cam_from_map: &Matrix3<f64>,
+    x0: &Vector3<f64>,
+    x: &Vector3<f64>,
+) -> Option<[f64; 2]> {
+    let p = rot_cam_from_map * (x - x0);
+    if p.z >= 0.0 {
+        return None;
+    }
+    let c = iop[io::C];
+    let ideal = [-c * p.x / p.z, -c * p.y / p.z];
+    // The fixed-point inversion of the distortion is only meaningful near the frame.
+    if ideal[0].abs() > 0.6 * size[0] || ideal[1].abs() > 0.6 * size[1] {
+        return None;
+    }
+    Some(sensor_point_from_ideal(iop, ideal))
+}
+
+/// Block coordinates (u along the first strip, v to its right) ↔ map ENU.
+#[derive(Debug, Clone, Copy)]
+struct BlockAxes {
+    /// ENU (east, north) of the unit u and v vectors.
+    u: [f64; 2],
+    v: [f64; 2],
+}
+
+impl BlockAxes {
+    fn new(heading: f64) -> Self {
+        let (s, c) = heading.sin_cos();
+        Self {
+            u: [s, c],
+            v: [c, -s],
+        }
+    }
+
+    fn uv(&self, enu: &Vector3<f64>) -> [f64; 2] {
+        [
+            enu.x * self.u[0] + enu.y * self.u[1],
+            enu.x * self.v[0] + enu.y * self.v[1],
+        ]
+    }
+
+    fn enu(&self, uv: [f64; 2]) -> [f64; 2] {
+        [
+            uv[0] * self.u[0] + uv[1] * self.v[0],
+            uv[0] * self.u[1] + uv[1] * self.v[1],
+        ]
+    }
+}
+
+/// A strip to fly: direction θ in block coordinates (right turns positive: 0 = +u, π/2 = +v),
+/// the line `normal · (u, v) = offset`, and its exposures centred on the block centre.
+#[derive(Debug, Clone, Copy)]
+struct StripDesign {
+    kind: StripKind,
+    theta: f64,
+    normal: [f64; 2],
+    offset: f64,
+    images: usize,
+}
+
+impl StripDesign {
+    fn dir(&self) -> [f64; 2] {
+        [self.theta.cos(), self.theta.sin()]
+    }
+}
+
+fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// Secant iteration for `f(x) = 0` from `x0`, `x1`, clamped to `[lo, hi]`.
+fn secant(mut f: impl FnMut(f64) -> f64, x0: f64, x1: f64, lo: f64, hi: f64, tol: f64) -> f64 {
+    let (mut a, mut b) = (x0.clamp(lo, hi), x1.clamp(lo, hi));
+    let (mut fa, mut fb) = (f(a), f(b));
+    for _ in 0..30 {
+        if fb.abs() < tol || fb == fa {
+            break;
+        }
+        let next = (b - fb * (b - a) / (fb - fa)).clamp(lo, hi);
+        if next == b {
+            break;
+        }
+        (a, fa) = (b, fb);
+        b = next;
+        fb = f(b);
+    }
+    if fa.abs() < fb.abs() {
+        a
+    } else {
+        b
+    }
+}
+
+/// Builds the plan by simulating it piece by piece (see the module doc).
+struct Planner<'a> {
+    spec: &'a AimsSpec,
+    frame: LocalFrame,
+    axes: BlockAxes,
+    start: Geodetic,
+    segments: Vec<Segment>,
+}
+
+impl Planner<'_> {
+    fn straight(&self, duration: f64) -> Segment {
+        Segment {
+            duration,
+            speed: self.spec.speed,
+            heading_rate: 0.0,
+            vertical_speed: 0.0,
+        }
+    }
+
+    fn turn(&self, angle: f64, rate: f64) -> Segment {
+        Segment {
+            duration: angle.abs() / rate,
+            speed: self.spec.speed,
+            heading_rate: rate * angle.signum(),
+            vertical_speed: 0.0,
+        }
+    }
+
+    fn plan(&self, segments: Vec<Segment>) -> Plan {
+        Plan {
+            start: self.start,
+            heading: self.spec.strip_heading,
+            segments,
+            transition: self.spec.transition,
+            coordinated_turns: true,
+        }
+    }
+
+    /// Simulates the current plan (its last segment lengthened by `extend` seconds), then
+    /// `extra`, then a long straight. Returns the cross-track miss of the straight from the
+    /// line of `next` where it passes `next`'s centre station (a constant heading is a rhumb
+    /// line, which bows away from a straight line of the tangent plane by ~1 m over 5 km, so the
+    /// miss is measured where the exposures are), and the along coordinate [`PROBE`] seconds
+    /// into the straight (where the aircraft is in steady straight flight).
+    fn probe(&self, extend: f64, extra: &[Segment], next: &StripDesign) -> (f64, f64) {
+        let mut segments = self.segments.clone();
+        if let Some(last) = segments.last_mut() {
+            last.duration += extend;
+        }
+        segments.extend_from_slice(extra);
+        let straight_start: f64 = segments.iter().map(|s| s.duration).sum();
+        segments.push(self.straight(PROBE_STRAIGHT));
+        let sim = simulate_consistent(&ELLIPSOID, &self.plan(segments), PLANNING_RATE);
+        let uv = |s: &NavState| {
+            self.axes
+                .uv(&self.frame.geodetic_to_enu(&s.position).coords)
+        };
+        let from =
+            (((straight_start + PROBE) * PLANNING_RATE).round() as usize).min(sim.states.len() - 1);
+        let along_probe = dot(next.dir(), uv(&sim.states[from]));
+        let cross = |p: [f64; 2]| dot(next.normal, p) - next.offset;
+        let mut prev = uv(&sim.states[from]);
+        for s in &sim.states[from + 1..] {
+            let cur = uv(s);
+            let (a, b) = (dot(next.dir(), prev), dot(next.dir(), cur));
+            if a < 0.0 && b >= 0.0 {
+                let w = -a / (b - a);
+                return (cross(prev) * (1.0 - w) + cross(cur) * w, along_probe);
+            }
+            prev = cur;
+        }
+        (cross(prev), along_probe)
+    }
+
+    fn duration(&self) -> f64 {
+        self.segments.iter().map(|s| s.duration).sum()
+    }
+}
+
+/// The plan and, per strip, the straight segment it is flown on and the GNSS window.
+struct PlannedFlight {
+    plan: Plan,
+    designs: Vec<StripDesign>,
+    /// Per strip: its straight segment from the end of the transition into it (s).
+    straights: Vec<(f64, f64)>,
+}
+
+fn plan_flight(spec: &AimsSpec, frame: &LocalFrame, g: &BlockGeometry) -> PlannedFlight {
+    assert!(
+        spec.num_strips >= 1,
+        "an AIMS block needs at least one strip"
+    );
+    assert!(spec.num_cross_strips <= 2, "at most two cross strips");
+    let axes = BlockAxes::new(spec.strip_heading);
+    let mut designs = Vec::new();
+    for (k, &v) in g.strip_offsets_m.iter().enumerate() {
+        designs.push(StripDesign {
+            kind: StripKind::Main,
+            theta: if k % 2 == 0 { 0.0 } else { PI },
+            normal: [0.0, 1.0],
+            offset: v,
+            images: g.images_per_strip,
+        });
+    }
+    for (j, &u) in g.cross_strip_offsets_m.iter().enumerate() {
+        designs.push(StripDesign {
+            kind: StripKind::Cross,
+            theta: if j == 0 { 1.5 * PI } else { FRAC_PI_2 },
+            normal: [1.0, 0.0],
+            offset: u,
+            images: g.images_per_cross_strip,
+        });
+    }
+    let v = spec.speed;
+    let omega = spec.turn_rate;
+    let radius = v / omega;
+    let along0 = |d: &StripDesign| -((d.images - 1) as f64) * g.base_m / 2.0;
+    let strip_time = |d: &StripDesign| (d.images - 1) as f64 * g.exposure_interval;
+    let tol = 0.02;
+
+    let mut p = Planner {
+        spec,
+        frame: *frame,
+        axes,
+        start: frame.origin,
+        segments: Vec::new(),
+    };
+    // Lead-in: straight, S-turn, then on strip 0's line; the start found by fixed-point
+    // iteration (a translation of the start moves the whole lead-in with it).
+    let first = designs[0];
+    let lead = [
+        p.straight(spec.lead_in),
+        p.turn(FRAC_PI_2, omega),
+        p.turn(-FRAC_PI_2, omega),
+    ];
+    let target = along0(&first) - (spec.lead_in_run - PROBE) * v;
+    let mut start_uv = [0.0, 0.0];
+    for _ in 0..6 {
+        let start_enu = axes.enu(start_uv);
+        let mut start =
+            frame.enu_to_geodetic(&nalgebra::Point3::new(start_enu[0], start_enu[1], 0.0));
+        start.height = g.flight_height;
+        p.start = start;
+        let (cross, along) = p.probe(0.0, &lead, &first);
+        let miss = [target - along, -cross];
+        if miss[0].hypot(miss[1]) < tol {
+            break;
+        }
+        start_uv = [start_uv[0] + miss[0], start_uv[1] + miss[1]];
+    }
+    p.segments.extend_from_slice(&lead);
+    let t0 = p.duration();
+    p.segments
+        .push(p.straight(spec.lead_in_run + strip_time(&first) + spec.run_out));
+    let mut straights = vec![(t0 + spec.transition, p.duration())];
+
+    for k in 1..designs.len() {
+        let (cur, next) = (designs[k - 1], designs[k]);
+        let delta = (next.theta - cur.theta).rem_euclid(TAU);
+        let right = [-cur.theta.sin(), cur.theta.cos()];
+        // Each connector is a family of segments with one parameter, solved for a zero
+        // cross-track miss on the next strip; `probe` gives (miss, along coordinate).
+        let (connector, along): (Vec<Segment>, f64) = if (delta - PI).abs() < 1e-6 {
+            // Reversal onto the parallel line `lateral` metres to the right.
+            let lateral = (next.offset - cur.offset) * dot(next.normal, right);
+            let side = lateral.signum();
+            let alpha_min = (omega * spec.transition * 1.05).min(1.0);
+            if lateral.abs() <= 2.0 * radius * alpha_min.cos() {
+                // Bulb: away by α, then 180° + α towards the line.
+                let segs = |alpha: f64| {
+                    vec![
+                        p.turn(-side * alpha, omega),
+                        p.turn(side * (PI + alpha), omega),
+                    ]
+                };
+                let a0 = (lateral.abs() / (2.0 * radius)).clamp(-1.0, 1.0).acos();
+                let max = 89.5f64.to_radians();
+                let miss = |alpha: f64| p.probe(0.0, &segs(alpha), &next).0;
+                let alpha = secant(miss, a0, a0 + 0.01, alpha_min, max, tol);
+                (segs(alpha), p.probe(0.0, &segs(alpha), &next).1)
+            } else {
+                // Racetrack: 90°, a straight leg, 90° (turns tightened if the strips are just
+                // too far apart for a bulb and too close for a leg at the standard rate).
+                let leg_min = spec.transition * 1.05;
+                let r = radius.min((lateral.abs() - v * leg_min) / 2.0);
+                let rate = v / r;
+                let segs = |leg: f64| {
+                    vec![
+                        p.turn(side * FRAC_PI_2, rate),
+                        p.straight(leg),
+                        p.turn(side * FRAC_PI_2, rate),
+                    ]
+                };
+                let leg0 = ((lateral.abs() - 2.0 * r) / v).max(leg_min);
+                let miss = |leg: f64| p.probe(0.0, &segs(leg), &next).0;
+                let leg = secant(miss, leg0, leg0 + 1.0, leg_min, f64::INFINITY, tol);
+                (segs(leg), p.probe(0.0, &segs(leg), &next).1)
+            }
+        } else if (delta - FRAC_PI_2).abs() < 1e-6 || (delta - 1.5 * PI).abs() < 1e-6 {
+            // 270° loop away from the target direction (so it comes back across the block),
+            // placed by lengthening the straight before it.
+            let side = if (delta - 1.5 * PI).abs() < 1e-6 {
+                1.0
+            } else {
+                -1.0
+            };
+            let loop_turn = [p.turn(side * 1.5 * PI, omega)];
+            let miss = |extend: f64| p.probe(extend, &loop_turn, &next).0;
+            let min = -(spec.run_out - 2.0).max(0.0);
+            let extend = secant(miss, 0.0, 10.0, min, f64::INFINITY, tol);
+            p.segments.last_mut().expect("non-empty").duration += extend;
+            straights.last_mut().expect("non-empty").1 += extend;
+            (loop_turn.to_vec(), p.probe(0.0, &loop_turn, &next).1)
+        } else {
+            panic!("unsupported strip direction change {delta} rad");
+        };
+        let run_in = (along0(&next) - along) / v;
+        assert!(
+            run_in >= 1.0,
+            "strip {k}: the turn ends {:.0} m past the first exposure station",
+            -run_in * v
+        );
+        p.segments.extend(connector);
+        let straight_start = p.duration();
+        let mut straight = PROBE + run_in + strip_time(&next) + spec.run_out;
+        if k + 1 == designs.len() {
+            straight += 30.0; // the end of the data, for the smoother
+        }
+        p.segments.push(p.straight(straight));
+        straights.push((straight_start + spec.transition, p.duration()));
+    }
+    if designs.len() == 1 {
+        p.segments.last_mut().expect("non-empty").duration += 30.0;
+        straights[0].1 += 30.0;
+    }
+    let segments = p.segments.clone();
+    PlannedFlight {
+        plan: p.plan(segments),
+        designs,
+        straights,
+    }
+}
+
+/// The GNSS shift at time `t`: `shifts[k]` over `straights[k]`, linear in between, constant
+/// before the first and after the last.
+fn shift_at(straights: &[(f64, f64)], shifts: &[Vector3<f64>], t: f64) -> Vector3<f64> {
+    let k = straights.partition_point(|s| s.0 <= t);
+    if k == 0 {
+        return shifts[0];
+    }
+    let (a, b) = (
+        straights[k - 1].1,
+        straights.get(k).map_or(f64::INFINITY, |s| s.0),
+    );
+    if t <= a || k == straights.len() {
+        return shifts[k - 1];
+    }
+    let w = (t - a) / (b - a);
+    shifts[k - 1] * (1.0 - w) + shifts[k] * w
+}
+
+fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    let mut n = || -> f64 { StandardNormal.sample(rng) };
+    Vector3::new(n(), n(), n())
+}
+
+/// Simulates the mission of `spec` (deterministic in `seed`; see the module doc).
+///
+/// # Panics
+/// On a spec whose geometry the planner cannot fly (no strips, more than two cross strips,
+/// turns that end past the next strip's first exposure) or a filter failure.
+pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
+    let e = ELLIPSOID;
+    let mut master = ChaCha8Rng::seed_from_u64(seed);
+    let mut sub = || master.random::<u64>();
+    let (imu_seed, gravity_seed, gnss_seed, shift_seed) = (sub(), sub(), sub(), sub());
+    let (init_seed, point_seed, noise_seed) = (sub(), sub(), sub());
+
+    let g = spec.geometry();
+    let mut origin = spec.block_centre;
+    origin.height = 0.0;
+    let frame = LocalFrame::new(e, origin);
+    let axes = BlockAxes::new(spec.strip_heading);
+    let flight = plan_flight(spec, &frame, &g);
+
+    // Truth, IMU, GNSS.
+    let mut sim = simulate_consistent(&e, &flight.plan, spec.imu_rate);
+    if let Some(model) = &spec.gravity_disturbance {
+        let dg = simulate_gravity_disturbance(&e, &sim.states, model, gravity_seed);
+        add_gravity_disturbance(&mut sim.increments, &sim.states, &dg);
+    }
+    let (imu, imu_errors) = corrupt_imu(&sim.increments, &spec.imu_grade, imu_seed);
+    let truth = sim.states;
+    let gnss_spec = GnssSpec {
+        interval: spec.gnss_interval,
+        sigma_ned: spec.gnss_sigma_ned,
+        lever_arm_in_body: spec.lever_arm_in_body,
+        outages: Vec::new(),
+    };
+    let mut gnss = simulate_gnss(&e, &truth, &gnss_spec, gnss_seed);
+    let mut shift_rng = ChaCha8Rng::seed_from_u64(shift_seed);
+    let shifts: Vec<Vector3<f64>> = flight
+        .designs
+        .iter()
+        .map(|_| normal3(&mut shift_rng) * spec.strip_shift_sigma)
+        .collect();
+    for fix in &mut gnss {
+        let shift = shift_at(&flight.straights, &shifts, fix.time);
+        let shift_ned = rot_map_from_nav(&frame, &fix.position).transpose() * shift;
+        fix.position = fix
+            .position
+            .moved(&e.geodetic_rate(&fix.position, &shift_ned), 1.0);
+    }
+
+    // The GNSS/INS filter and smoother.
+    let opts = IntegrationOptions::for_grade(&spec.imu_grade, spec.lever_arm_in_body);
+    let mut init_rng = ChaCha8Rng::seed_from_u64(init_seed);
+    let t0 = truth[0];
+    let sigma_pos = Vector3::repeat(0.05);
+    let sigma_vel = Vector3::repeat(0.01);
+    let sigma_att = Vector3::new(30.0, 30.0, 90.0) / ARCSEC;
+    let dr = normal3(&mut init_rng).component_mul(&sigma_pos);
+    let dv = normal3(&mut init_rng).component_mul(&sigma_vel);
+    let dphi = normal3(&mut init_rng).component_mul(&sigma_att);
+    let init = InitialState {
+        state: NavState {
+            position: t0.position.moved(&e.geodetic_rate(&t0.position, &dr), 1.0),
+            vel_in_ned: t0.vel_in_ned + dv,
+            rot_nav_from_body: UnitQuaternion::from_scaled_axis(dphi) * t0.rot_nav_from_body,
+            ..t0
+        },
+        sigma_pos_ned: sigma_pos,
+        sigma_vel_ned: sigma_vel,
+        sigma_att_ned: sigma_att,
+        sensors: SensorEstimate::zero(spec.lever_arm_in_body),
+    };
+    let measurements: Vec<Measurement> = gnss.iter().map(|f| Measurement::Position(*f)).collect();
+    let pass = run_forward(&opts, &init, &imu, &measurements).expect("GNSS/INS filter");
+    let gnss_updates = pass.updates.len();
+    let gnss_rejected = pass.updates.iter().filter(|u| !u.accepted).count();
+    let solution = smooth(&pass).expect("RTS smoother");
+    let mut nav_states: Vec<NavState> = Vec::with_capacity(pass.states.len());
+    let mut nav_sigma: Vec<[f64; 9]> = Vec::with_capacity(pass.states.len());
+    for ep in solution.epochs(&pass) {
+        if nav_states
+            .last()
+            .is_some_and(|s| ep.state.time <= s.time + 1e-9)
+        {
+            continue;
+        }
+        nav_states.push(ep.state);
+        nav_sigma.push(ep.sigma);
+    }
+    drop(pass);
+
+    // Exposures and strips.
+    let rot_body_from_cam = spec.rot_body_from_cam();
+    let along = |d: &StripDesign, s: &NavState| {
+        dot(d.dir(), axes.uv(&frame.geodetic_to_enu(&s.position).coords))
+    };
+    let dt = 1.0 / spec.imu_rate;
+    let mut images = Vec::new();
+    let mut strips = Vec::new();
+    for (k, d) in flight.designs.iter().enumerate() {
+        let (s0, s1) = flight.straights[k];
+        let a0 = -((d.images - 1) as f64) * g.base_m / 2.0;
+        let from = (s0 / dt).ceil() as usize;
+        assert!(
+            along(d, &truth[from]) < a0,
+            "strip {k}: no straight run-in before the first exposure"
+        );
+        let i = (from..truth.len())
+            .find(|&i| along(d, &truth[i]) >= a0)
+            .expect("the strip reaches its first exposure station");
+        let (la, lb) = (along(d, &truth[i - 1]), along(d, &truth[i]));
+        let t_first = truth[i - 1].time + (a0 - la) / (lb - la) * dt;
+        let t_last = t_first + (d.images - 1) as f64 * g.exposure_interval;
+        assert!(
+            t_last + spec.time_offset.abs() + 1.0 < s1,
+            "strip {k}: exposures run past the straight"
+        );
+        let first_image = images.len();
+        for j in 0..d.images {
+            let time_camera = t_first + j as f64 * g.exposure_interval;
+            let time_ins = time_camera + spec.time_offset;
+            let truth_ins = sample_states(&truth, None, time_ins);
+            let truth_ins_in_map = nav_sample_in_map(&frame, &truth_ins);
+            let r_mb = truth_ins_in_map.rot_map_from_body;
+            let x0 = truth_ins_in_map.pos_in_map + r_mb * spec.boresight_offset_in_body;
+            let nav = sample_states(&nav_states, Some(&nav_sigma), time_camera);
+            images.push(AimsImage {
+                strip: k,
+                index_in_strip: j,
+                time_camera,
+                time_ins,
+                rot_cam_from_map: (r_mb * rot_body_from_cam).transpose(),
+                projection_centre_in_map: x0,
+                truth_ins,
+                truth_ins_in_map,
+                nav_in_map: nav_sample_in_map(&frame, &nav),
+                nav,
+            });
+        }
+        let th = d.theta;
+        strips.push(AimsStrip {
+            kind: d.kind,
+            heading: (spec.strip_heading + th).rem_euclid(TAU),
+            images: first_image..images.len(),
+            straight: (s0, s1),
+            gnss_shift_in_map: shifts[k],
+        });
+    }
+    drop(nav_states);
+    drop(nav_sigma);
+
+    // Ground points.
+    let iop = spec.iop();
+    let size = spec.sensor_size_mm();
+    let mut point_rng = ChaCha8Rng::seed_from_u64(point_seed);
+    let on_terrain = |uv: [f64; 2]| {
+        let en = axes.enu(uv);
+        Vector3::new(en[0], en[1], spec.terrain_height(en[0], en[1]))
+    };
+    let mut candidates: Vec<(PointKind, Vector3<f64>)> = Vec::new();
+    let half = 0.5 * g.footprint_m[0].max(g.footprint_m[1]);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for im in &images {
+        let uv = axes.uv(&im.projection_centre_in_map);
+        for i in 0..2 {
+            lo[i] = lo[i].min(uv[i] - half);
+            hi[i] = hi[i].max(uv[i] + half);
+        }
+    }
+    let step = spec.tie_spacing_m;
+    let (nu, nv) = (
+        ((hi[0] - lo[0]) / step).floor() as usize + 1,
+        ((hi[1] - lo[1]) / step).floor() as usize + 1,
+    );
+    for i in 0..nu {
+        for j in 0..nv {
+            let mut jitter = || spec.tie_jitter * step * (2.0 * point_rng.random::<f64>() - 1.0);
+            let uv = [
+                lo[0] + i as f64 * step + jitter(),
+                lo[1] + j as f64 * step + jitter(),
+            ];
+            candidates.push((PointKind::Tie, on_terrain(uv)));
+        }
+    }
+    let (l, v_lo, v_hi) = (
+        spec.strip_length_m,
+        g.strip_offsets_m[0],
+        g.strip_offsets_m[g.strip_offsets_m.len() - 1],
+    );
+    let v_mid = 0.5 * (v_lo + v_hi);
+    let gcps = [
+        [-0.45 * l, v_lo],
+        [0.0, v_lo],
+        [0.45 * l, v_lo],
+        [-0.45 * l, v_hi],
+        [0.0, v_hi],
+        [0.45 * l, v_hi],
+        [-0.25 * l, v_mid],
+        [0.25 * l, v_mid],
+    ];
+    for uv in gcps {
+        candidates.push((PointKind::Control, on_terrain(uv)));
+    }
+    for _ in 0..spec.num_check_points {
+        let uv = [
+            point_rng.random_range(-0.45 * l..=0.45 * l),
+            point_rng.random_range(v_lo..=v_hi),
+        ];
+        candidates.push((PointKind::Check, on_terrain(uv)));
+    }
+    // Visibility: (image, sensor) per candidate.
+    let seen: Vec<Vec<(usize, [f64; 2])>> = candidates
+        .iter()
+        .map(|(_, x)| {
+            images
+                .iter()
+                .enumerate()
+                .filter_map(|(i, im)| {
+                    project(
+                        &iop,
+                        size,
+                        &im.rot_cam_from_map,
+                        &im.projection_centre_in_map,
+                        x,
+                    )
+                    .filter(|&s| in_frame(size, s))
+                    .map(|s| (i, s))
+                })
+                .collect()
+        })
+        .collect();
+    let mut points = Vec::new();
+    let mut per_image: Vec<Vec<(usize, [f64; 2])>> = vec![Vec::new(); images.len()];
+    let (mut n_tie, mut n_gcp, mut n_check) = (0u32, 0u32, 0u32);
+    for ((kind, x), rays) in candidates.iter().zip(&seen) {
+        if *kind == PointKind::Tie && rays.len() < 2 {
+            continue;
+        }
+        let id = match kind {
+            PointKind::Tie => {
+                n_tie += 1;
+                n_tie
+            }
+            PointKind::Control => {
+                n_gcp += 1;
+                100_000 + n_gcp
+            }
+            PointKind::Check => {
+                n_check += 1;
+                200_000 + n_check
+            }
+        };
+        for &(i, s) in rays {
+            per_image[i].push((points.len(), s));
+        }
+        points.push(AimsPoint {
+            id,
+            kind: *kind,
+            point_in_map: *x,
+        });
+    }
+    let sigma_mm = spec.image_noise_px * spec.pixel_pitch_mm;
+    let mut noise_rng = ChaCha8Rng::seed_from_u64(noise_seed);
+    let mut observations = Vec::new();
+    for (i, list) in per_image.iter().enumerate() {
+        for &(point, s) in list {
+            let nx: f64 = StandardNormal.sample(&mut noise_rng);
+            let ny: f64 = StandardNormal.sample(&mut noise_rng);
+            observations.push(AimsObservation {
+                image: i,
+                point,
+                sensor_mm: [s[0] + sigma_mm * nx, s[1] + sigma_mm * ny],
+                sensor_mm_truth: s,
+            });
+        }
+    }
+
+    AimsMission {
+        spec: spec.clone(),
+        seed,
+        geometry: g,
+        frame,
+        iop,
+        image_size_px: spec.image_size_px,
+        pixel_pitch_mm: spec.pixel_pitch_mm,
+        rot_body_from_cam,
+        boresight_offset_in_body: spec.boresight_offset_in_body,
+        lever_arm_in_body: spec.lever_arm_in_body,
+        time_offset: spec.time_offset,
+        strips,
+        images,
+        points,
+        observations,
+        plan: flight.plan,
+        truth,
+        imu,
+        imu_errors,
+        gnss,
+        gnss_updates,
+        gnss_rejected,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nominal_mounting_looks_down_with_image_x_forward() {
+        let r = nominal_rot_body_from_cam();
+        assert!((r.determinant() - 1.0).abs() < 1e-15);
+        // The viewing direction −z_cam is body down; image x is body forward.
+        assert_eq!(r * -Vector3::z(), Vector3::z());
+        assert_eq!(r * Vector3::x(), Vector3::x());
+        let spec = AimsSpec::default();
+        let angle = (r.transpose() * spec.rot_body_from_cam()).trace();
+        let angle = ((angle - 1.0) / 2.0).acos().to_degrees();
+        assert!(angle > 0.3 && angle < 0.6, "misalignment {angle}°");
+    }
+
+    #[test]
+    fn terrain_is_gentle_and_inside_its_range() {
+        let spec = AimsSpec::default();
+        let (mut lo, mut hi, mut slope) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for i in -60..=60 {
+            for j in -60..=60 {
+                let (x, y) = (i as f64 * 25.0, j as f64 * 25.0);
+                let h = spec.terrain_height(x, y);
+                lo = lo.min(h);
+                hi = hi.max(h);
+                let gx = (spec.terrain_height(x + 1.0, y) - h).abs();
+                let gy = (spec.terrain_height(x, y + 1.0) - h).abs();
+                slope = slope.max(gx.hypot(gy));
+            }
+        }
+        assert!(lo >= 0.0 && hi <= 20.0 && hi - lo > 12.0, "{lo} {hi}");
+        assert!(slope < 0.1, "slope {slope}");
+    }
+
+    #[test]
+    fn geometry_of_the_default_block() {
+        let g = AimsSpec::default().geometry();
+        assert!((g.footprint_m[0] - 357.4).abs() < 0.5, "{g:?}");
+        assert!((g.base_m - 0.4 * g.footprint_m[0]).abs() < 1e-9);
+        assert!((g.gsd_m - 0.0873).abs() < 1e-3, "{g:?}");
+        assert_eq!(g.images_per_strip, 15);
+        assert_eq!(g.strip_offsets_m.len(), 4);
+        assert_eq!(g.cross_strip_offsets_m, vec![-800.0, 800.0]);
+    }
+
+    #[test]
+    fn map_samples_rotate_position_and_attitude_covariance() {
+        let e = ELLIPSOID;
+        let frame = LocalFrame::new(e, Geodetic::from_degrees(40.0, -83.0, 0.0));
+        let pos = frame.enu_to_geodetic(&nalgebra::Point3::new(1500.0, -800.0, 300.0));
+        let c_bn = UnitQuaternion::from_euler_angles(0.03, -0.02, 1.2);
+        let mut cov = Matrix6::zeros();
+        for (i, s) in [0.01, 0.02, 0.03, 1e-5, 2e-5, 3e-5].iter().enumerate() {
+            cov[(i, i)] = s * s;
+        }
+        let s = NavSample {
+            time: 1.0,
+            position: pos,
+            vel_in_ned: Vector3::new(10.0, 60.0, 0.5),
+            rot_nav_from_body: c_bn,
+            rate_in_body: Vector3::zeros(),
+            covariance: Some(cov),
+        };
+        let m = nav_sample_in_map(&frame, &s);
+        assert!((m.pos_in_map - Vector3::new(1500.0, -800.0, 300.0)).norm() < 1e-6);
+        // Away from the origin the verticals converge: R_map←nav is not the plain S of eq. 10.
+        let r_mn = rot_map_from_nav(&frame, &pos);
+        let plain = orient_ins::rot_ned_from_enu();
+        let tilt = log_angle(&(plain * r_mn));
+        assert!(tilt > 1e-4 && tilt < 1e-3, "convergence {tilt}");
+        // Horizontal speed in ENU is preserved and the variance traces are invariant.
+        assert!((m.vel_in_map.norm() - s.vel_in_ned.norm()).abs() < 1e-9);
+        let c = m.covariance.unwrap();
+        let tr = |c: &Matrix6<f64>, k: usize| (0..3).map(|i| c[(k + i, k + i)]).sum::<f64>();
+        assert!((tr(&c, 0) - tr(&cov, 0)).abs() < 1e-15);
+        assert!((tr(&c, 3) - tr(&cov, 3)).abs() < 1e-20);
+        // The vertical σ stays the down σ (up to the tiny convergence).
+        assert!((c[(2, 2)].sqrt() - 0.03).abs() < 1e-5);
+    }
+
+    fn log_angle(r: &Matrix3<f64>) -> f64 {
+        orient_ins::log_so3(r).norm()
+    }
+}
