@@ -11,4 +11,5 @@
 //! exposure) with a true boresight, offset, lever arm, time offset and GNSS strip shifts.
 
 pub mod aims;
+pub mod aims_network;
 pub mod bal_scene;
