@@ -24,11 +24,13 @@
 //! Poses are `rot_cam_from_map` with the projection centre `X0` in map:
 //! `p_in_cam = rot_cam_from_map · (point_in_map − X0)`.
 //!
-//! [`georef`] is direct georeferencing (seed eq. 7): monoplotting on a height or a DEM, with the
+//! [`boresight`] is the two-step boresight calibration (seed eq. 8–12) from AT and GPS/INS
+//! orientations of the same exposures. [`georef`] is direct georeferencing (seed eq. 7): monoplotting on a height or a DEM, with the
 //! ground point's covariance propagated from the GPS/INS and boresight σ.
 //!
 //! Errors are [`CalibError`]; nothing here panics on user data.
 
+pub mod boresight;
 pub mod check_points;
 pub mod error;
 pub mod georef;
