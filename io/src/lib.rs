@@ -39,6 +39,7 @@ pub mod bal;
 pub mod dbat;
 pub mod dbat_network;
 pub mod error;
+pub mod exposures;
 pub mod kfgins;
 pub mod kfgins_filter;
 pub mod photomodeler;
