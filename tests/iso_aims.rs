@@ -29,9 +29,16 @@
 //!   bias of 5–14″ (2–7σ) even with everything else known: the image-weighted mean of the
 //!   strips' GNSS shift across track (body y), ~2 cm for the first seed, divided by the
 //!   300 m flying height (13″) — a lateral camera shift and a roll look alike over gentle
-//!   terrain, and `InsPose` has no per-strip shift parameter to take it. Inflating the σ of
-//!   the INS positions (`IsoSetup::ins_position_sigma_floor`) brings σ0 to 1 but leaves the
-//!   bias.
+//!   terrain. Inflating the σ of the INS positions (`IsoSetup::ins_position_sigma_floor`)
+//!   brings σ0 to 1 but leaves the bias.
+//! * The third table ("per-strip GNSS/INS shifts"): offset prior σ 1 cm with the initial
+//!   offset = truth + (1, −1, 1) cm, without and with one estimated position shift per strip
+//!   (`IsoSetup::estimate_strip_shifts`, block 5 of `InsPose`), and with the shifts and the IO
+//!   and dt known. With the shifts free and dt estimated, dt is lost (each straight strip's
+//!   shift takes its along-track `v·dt`: σ dt ~400 ms against ~2 ms without the shifts) and c,
+//!   ω, φ with it; with IO and dt known the ω bias is gone (errors within 1σ) but σ ω is
+//!   ~15″ (the shift across track and the roll are nearly the same). Asserted: every error in
+//!   the table < 3.5σ, and σ dt with the shifts > 50 × without.
 //! * The classical AT estimates c, xp, yp as ISO does (the comparison the issue asks for);
 //!   its c is then weak too (σ ~1 mm with 8 GCPs over 20 m relief) and its height RMS
 //!   0.14–0.23 m. The same AT with the IO known is printed beside it for context.
@@ -383,6 +390,161 @@ fn determinability(label: &str, m: &AimsMission) {
     }
 }
 
+/// The error of the initial offset of the "offset prior" configurations (body axes, m): the
+/// surveyed offset is off by 1 cm on every axis.
+const SURVEYED_OFFSET_ERROR: [f64; 3] = [0.01, -0.01, 0.01];
+/// Its a-priori σ (m).
+const SURVEYED_OFFSET_SIGMA: f64 = 0.01;
+
+/// One configuration of the strip-shift table.
+struct ShiftOutcome {
+    /// Errors and σ of ω, φ, κ (″), dt (ms), c (µm); NaN where held.
+    error: [f64; 5],
+    sigma: [f64; 5],
+}
+
+/// The strip-shift table of one seed: without shifts, with shifts (the configuration asked
+/// for), with shifts and IO + dt known.
+struct ShiftTable {
+    no_shifts: ShiftOutcome,
+    shifts: ShiftOutcome,
+    shifts_io_dt_known: ShiftOutcome,
+}
+
+/// The strip-shift table: everything free as in the issue's configuration, plus an offset
+/// prior (σ 1 cm, initial value = truth + [`SURVEYED_OFFSET_ERROR`]), without and with one
+/// GNSS/INS position shift per strip, and with the shifts and the IO and dt known.
+fn strip_shift_table(m: &AimsMission) -> ShiftTable {
+    println!(
+        "  seed {}: offset prior σ {:.0} cm, initial offset = truth + ({:+.0}, {:+.0}, {:+.0}) cm; boresight, dt, c, xp, yp free",
+        m.seed,
+        SURVEYED_OFFSET_SIGMA * 100.0,
+        SURVEYED_OFFSET_ERROR[0] * 100.0,
+        SURVEYED_OFFSET_ERROR[1] * 100.0,
+        SURVEYED_OFFSET_ERROR[2] * 100.0
+    );
+    let mut outcomes = Vec::new();
+    for (shifts, known) in [(false, false), (true, false), (true, true)] {
+        let mut setup = IsoSetup {
+            initial_offset_in_body: m.boresight_offset_in_body
+                + Vector3::from(SURVEYED_OFFSET_ERROR),
+            offset_prior_sigma: Some([SURVEYED_OFFSET_SIGMA; 3]),
+            estimate_strip_shifts: shifts,
+            ..IsoSetup::default()
+        };
+        if known {
+            setup.estimate_io = [false; io::SIZE];
+            setup.io_perturbation = [0.0; io::SIZE];
+            setup.estimate_time_offset = false;
+            setup.initial_time_offset = m.time_offset;
+        }
+        let (mut net, book) = iso_network(m, &setup);
+        let name = match (shifts, known) {
+            (false, _) => "offset prior, no strip shifts",
+            (true, false) => "offset prior + strip shifts",
+            (true, true) => "  the same, IO and dt known",
+        };
+        let (r, _) = adjust(name, &mut net);
+        let est = r.boresight.as_ref().expect("boresight");
+        let e = boresight_error(m, &est.boresight);
+        let sr = est.sigma_rotation.expect("rotation estimated");
+        let so = est.sigma_offset.expect("offset estimated");
+        let st = est.sigma_time_offset.unwrap_or(f64::NAN);
+        let c_err = (net.cameras[0].iop[io::C] - m.iop[io::C]) * 1e3;
+        let c_sig = r.camera_sigma[0][io::C].unwrap_or(f64::NAN) * 1e3;
+        let out = ShiftOutcome {
+            error: [
+                e.rotation[0] * ARCSEC,
+                e.rotation[1] * ARCSEC,
+                e.rotation[2] * ARCSEC,
+                if known { f64::NAN } else { e.time_offset * 1e3 },
+                if known { f64::NAN } else { c_err },
+            ],
+            sigma: [
+                sr[0] * ARCSEC,
+                sr[1] * ARCSEC,
+                sr[2] * ARCSEC,
+                st * 1e3,
+                c_sig,
+            ],
+        };
+        let cols: Vec<String> = (0..5)
+            .map(|k| format!("{:+7.2}±{:5.2}", out.error[k], out.sigma[k]))
+            .collect();
+        let off: Vec<String> = (0..3)
+            .map(|a| format!("{:+.1}±{:.1}", e.offset[a] * 100.0, so[a] * 100.0))
+            .collect();
+        let cp = check_points(&net, &book).expect("check points");
+        println!(
+            "    {name:<30} σ0 {:.2}  ω {}″ φ {}″ κ {}″ dt {} ms c {} µm  offset (cm) {}  check H {:.3} m",
+            r.sigma0,
+            cols[0],
+            cols[1],
+            cols[2],
+            cols[3],
+            cols[4],
+            off.join(" "),
+            cp.rms[2]
+        );
+        if shifts {
+            let shift_sigma: Vec<String> = est
+                .strip_shifts
+                .iter()
+                .map(|s| {
+                    let sg = s.sigma.unwrap_or([f64::NAN; 3]);
+                    format!(
+                        "s{} ({:+.1} {:+.1} {:+.1})±({:.1} {:.1} {:.1})",
+                        s.strip,
+                        s.shift[0] * 100.0,
+                        s.shift[1] * 100.0,
+                        s.shift[2] * 100.0,
+                        sg[0] * 100.0,
+                        sg[1] * 100.0,
+                        sg[2] * 100.0
+                    )
+                })
+                .collect();
+            println!("      strip shifts E N U (cm): {}", shift_sigma.join(", "));
+            let truth: Vec<String> = m
+                .strips
+                .iter()
+                .enumerate()
+                .map(|(k, st)| {
+                    let g = st.gnss_shift_in_map;
+                    format!(
+                        "s{k} ({:+.1} {:+.1} {:+.1})",
+                        g[0] * 100.0,
+                        g[1] * 100.0,
+                        g[2] * 100.0
+                    )
+                })
+                .collect();
+            println!("      simulated GNSS shifts (cm):  {}", truth.join(", "));
+        }
+        let io: Vec<String> = est
+            .io_correlation
+            .iter()
+            .map(|(a, b, r)| format!("{a}–{b} {r:+.2}"))
+            .collect();
+        println!("      IO–boresight correlations > 0.5: {}", io.join(", "));
+        for w in &est.warnings {
+            println!("      warning: {w}");
+        }
+        outcomes.push(out);
+    }
+    let mut it = outcomes.into_iter();
+    let (Some(no_shifts), Some(shifts), Some(shifts_io_dt_known)) =
+        (it.next(), it.next(), it.next())
+    else {
+        unreachable!("three configurations")
+    };
+    ShiftTable {
+        no_shifts,
+        shifts,
+        shifts_io_dt_known,
+    }
+}
+
 #[test]
 fn iso_recovers_the_boresight_and_matches_classical_at() {
     let clock = Instant::now();
@@ -421,6 +583,8 @@ fn iso_recovers_the_boresight_and_matches_classical_at() {
         &format!("seed {} without GNSS strip shifts", unshifted.seed),
         &unshifted,
     );
+    println!("\nper-strip GNSS/INS shifts estimated (error ± σ against the truth)");
+    let shift_tables: Vec<ShiftTable> = missions.iter().map(strip_shift_table).collect();
 
     // Summary over the seeds.
     let normalised: Vec<f64> = outcomes
@@ -517,4 +681,30 @@ fn iso_recovers_the_boresight_and_matches_classical_at() {
         (0.5..=2.0).contains(&rms_normalised),
         "RMS of error/σ {rms_normalised:.2}"
     );
+    // Strip shifts: the estimates stay consistent with their σ; with the shifts free the
+    // time offset is lost (each strip's shift takes its along-track v·dt: one speed, straight
+    // strips), its σ grows by more than 50×.
+    const NAMES: [&str; 5] = ["ω", "φ", "κ", "dt", "c"];
+    for (t, m) in shift_tables.iter().zip(&missions) {
+        for o in [&t.no_shifts, &t.shifts, &t.shifts_io_dt_known] {
+            for (k, name) in NAMES.iter().enumerate() {
+                if o.sigma[k].is_finite() {
+                    assert!(
+                        o.error[k].abs() < 3.5 * o.sigma[k],
+                        "seed {}: strip-shift table, {name} error {:.3} ± {:.3}",
+                        m.seed,
+                        o.error[k],
+                        o.sigma[k]
+                    );
+                }
+            }
+        }
+        assert!(
+            t.shifts.sigma[3] > 50.0 * t.no_shifts.sigma[3],
+            "seed {}: σ dt with shifts {:.3} ms, without {:.3} ms",
+            m.seed,
+            t.shifts.sigma[3],
+            t.no_shifts.sigma[3]
+        );
+    }
 }

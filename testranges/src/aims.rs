@@ -54,6 +54,28 @@
 //! intervals `base / speed` along each strip, the first when the aircraft crosses the strip's
 //! first exposure station; `base = (1 − forward_overlap) · footprint`.
 //!
+//! ## Per-strip heights and speeds (calibration flights)
+//!
+//! [`AimsSpec::strip_plans`] gives every strip its own flying height and speed
+//! ([`StripPlan`]; `None` is the classic block above, unchanged mission for mission). Each
+//! strip's base and exposure interval come from its own height and speed
+//! ([`BlockGeometry::strips`], [`AimsStrip::base_m`]); the strip spacing stays that of the
+//! reference height [`AimsSpec::flying_height_m`]. The lead-in is flown at the first strip's
+//! height and speed. Before a 180° connector a speed change is flown level, in steps of at most
+//! [`AimsSpec::max_speed_step`] per transition (≤ ~1 m/s² peak), after the strip's run-out; a
+//! 270° loop blends the speed in its first transition. A height change is flown through the
+//! connector's turns at one vertical speed (lengthened by a climbing straight before the turns
+//! when it would exceed [`AimsSpec::max_vertical_speed`]); the commanded change is corrected by
+//! simulating until the straight after the connector is at the strip's height to 1 cm, and the
+//! level run-in (transition, then ≥ 15 s of straight and level flight) comes before the first
+//! exposure. [`AimsSpec::calibration_flight`] is the preset; with seed 20010461 (measured):
+//! 1399 s of flight, strips of 8 images at 600 m (base 286 m, every 5.20 s at 55 m/s, 3.36 s
+//! at 85 m/s) and 15 at 300 m (base 143 m, 1.68 s / 2.60 s), cross strips of 4; 54 images,
+//! 1004 points, 5252 observations, 44–215 points per image, forward overlap 58.7–60.4 % on
+//! every strip; on every straight the truth is within 1 mm of the strip's height and exactly
+//! at its speed and level; NavSample − (truth + strip shift): position RMS ~3–4 mm per axis
+//! (max 11 mm), attitude RMS 0.9–2.4″. About 4 s to simulate in release.
+//!
 //! ## The default mission (seed 20010461, measured)
 //!
 //! 1164 s of flight at 200 Hz; 4 strips of 15 images and 2 cross strips of 7 (74 images, base
@@ -121,12 +143,15 @@ pub struct AimsSpec {
     pub block_centre: Geodetic,
     /// Heading of the first strip (rad, from north clockwise); the strips lie to its right.
     pub strip_heading: f64,
-    /// Flying height above the mean terrain height (m).
+    /// Flying height above the mean terrain height (m). With [`AimsSpec::strip_plans`] the
+    /// reference height of the strip spacing, the GSD and the fields of [`BlockGeometry`]
+    /// outside [`BlockGeometry::strips`].
     pub flying_height_m: f64,
     /// The terrain ([`AimsSpec::terrain_height`]) lies in `[base, base + relief]` (m, map z).
     pub terrain_base_m: f64,
     pub terrain_relief_m: f64,
-    /// Speed over ground (m/s).
+    /// Speed over ground (m/s); with [`AimsSpec::strip_plans`] only the reference of
+    /// [`BlockGeometry::exposure_interval`].
     pub speed: f64,
     pub forward_overlap: f64,
     pub side_overlap: f64,
@@ -179,6 +204,28 @@ pub struct AimsSpec {
     pub num_check_points: usize,
     /// σ of the image-coordinate noise per axis (px); 0 gives exact observations.
     pub image_noise_px: f64,
+
+    /// Per-strip flying height and speed, one per strip in flight order (the main strips, then
+    /// the cross strips); `None`: every strip at [`AimsSpec::flying_height_m`] and
+    /// [`AimsSpec::speed`] (the classic block). Each strip's base and exposure interval come
+    /// from its own height and speed; the strip spacing (side overlap) and the GSD of
+    /// [`BlockGeometry`] stay those of [`AimsSpec::flying_height_m`], the reference height.
+    /// Height changes are flown in the connector before the strip (see the module doc).
+    pub strip_plans: Option<Vec<StripPlan>>,
+    /// Largest climb or descent rate of a height change between strips (m/s).
+    pub max_vertical_speed: f64,
+    /// Largest speed change per plan transition when the speed changes between strips (m/s):
+    /// the change is flown as level steps of one transition each after the strip's run-out.
+    pub max_speed_step: f64,
+}
+
+/// The flying height and speed of one strip ([`AimsSpec::strip_plans`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StripPlan {
+    /// Above the mean terrain height (m).
+    pub flying_height_m: f64,
+    /// Speed over ground (m/s).
+    pub speed: f64,
 }
 
 impl Default for AimsSpec {
@@ -220,6 +267,9 @@ impl Default for AimsSpec {
             tie_jitter: 0.25,
             num_check_points: 20,
             image_noise_px: 0.5,
+            strip_plans: None,
+            max_vertical_speed: 4.0,
+            max_speed_step: 5.0,
         }
     }
 }
@@ -237,6 +287,77 @@ pub fn rot_map_from_nav(frame: &LocalFrame, position: &Geodetic) -> Matrix3<f64>
 }
 
 impl AimsSpec {
+    /// An in-flight boresight / time-offset calibration flight (a practitioner's calibration
+    /// pattern over a small, well-textured field, shortened to keep the simulation cheap):
+    ///
+    /// | strip | height | speed   | direction |
+    /// |-------|--------|---------|-----------|
+    /// | 0     | 600 m  | 55 m/s  | +u        |
+    /// | 1     | 600 m  | 85 m/s  | −u        |
+    /// | 2     | 300 m  | 85 m/s  | +u        |
+    /// | 3     | 300 m  | 55 m/s  | −u        |
+    /// | 4, 5  | 300 m  | 55 m/s  | cross, opposite directions |
+    ///
+    /// Why each element is there:
+    /// * **two flying heights** (300 / 600 m): an error in the camera constant c scales the
+    ///   image with the height (`Δz = h·Δc/c`), a boresight offset z is a constant shift of the
+    ///   projection centre along the vertical — at one height they are the same thing;
+    /// * **two speeds at each height** (55 / 85 m/s): a camera time offset moves the projection
+    ///   centre by `v·dt` along track, the offset x by a constant along the body x axis — only a
+    ///   change of speed tells them apart;
+    /// * **opposite directions**, balanced against the speeds (at 600 m the slow strip flies +u,
+    ///   at 300 m the fast one; so direction and speed are not confounded): a boresight angle
+    ///   and a body-frame offset / lever-arm error change sign in the map with the heading, a
+    ///   per-strip GNSS shift (map frame) does not;
+    /// * **cross strips** (perpendicular, at 300 m): they tie the strips across the block and
+    ///   give the ω/φ misalignment a second heading, so a tilt is no longer a per-strip shift;
+    /// * strips 2 km long, 60 % side overlap at 300 m (143 m apart: the 600 m strips overlap
+    ///   ~80 %, so every strip sees the same field), 60 % forward overlap at each strip's own
+    ///   base (143 m at 300 m, 286 m at 600 m).
+    ///
+    /// The speed changes are flown as 5 m/s steps after the run-out, the height changes
+    /// (±300 m, ≤ 4 m/s) in the procedure turns; every strip is level at its height and speed
+    /// before its first exposure.
+    pub fn calibration_flight() -> Self {
+        let at = |flying_height_m: f64, speed: f64| StripPlan {
+            flying_height_m,
+            speed,
+        };
+        Self {
+            flying_height_m: 300.0,
+            speed: 55.0,
+            side_overlap: 0.6,
+            num_strips: 4,
+            num_cross_strips: 2,
+            strip_length_m: 2000.0,
+            strip_plans: Some(vec![
+                at(600.0, 55.0),
+                at(600.0, 85.0),
+                at(300.0, 85.0),
+                at(300.0, 55.0),
+                at(300.0, 55.0),
+                at(300.0, 55.0),
+            ]),
+            ..Self::default()
+        }
+    }
+
+    /// Number of strips flown (main + cross).
+    pub fn num_strips_total(&self) -> usize {
+        self.num_strips + self.num_cross_strips.min(2)
+    }
+
+    /// Flying height and speed of strip `k` (flight order; see [`AimsSpec::strip_plans`]).
+    pub fn strip_plan(&self, k: usize) -> StripPlan {
+        match &self.strip_plans {
+            Some(plans) => plans[k],
+            None => StripPlan {
+                flying_height_m: self.flying_height_m,
+                speed: self.speed,
+            },
+        }
+    }
+
     /// The terrain height (map z, m) at map `(east, north)`: three smooth undulations with
     /// wavelengths of 0.45–1.7 km (slopes ≤ ~8 %), in `[terrain_base_m, terrain_base_m +
     /// terrain_relief_m]`.
@@ -288,7 +409,39 @@ impl AimsSpec {
         let end = if self.num_strips % 2 == 1 { 1.0 } else { -1.0 };
         let at = (0.5 - self.cross_strip_inset) * self.strip_length_m;
         let cross_strip_offsets_m = [end * at, -end * at][..self.num_cross_strips.min(2)].to_vec();
+        let total = self.num_strips + cross_strip_offsets_m.len();
+        if let Some(plans) = &self.strip_plans {
+            assert_eq!(
+                plans.len(),
+                total,
+                "strip_plans needs one entry per strip (main, then cross)"
+            );
+        }
+        let strips = (0..total)
+            .map(|k| {
+                let sp = self.strip_plan(k);
+                let footprint = sensor[0] * sp.flying_height_m / self.focal_mm;
+                let base_m = (1.0 - self.forward_overlap) * footprint;
+                let length = if k < self.num_strips {
+                    self.strip_length_m
+                } else {
+                    width
+                };
+                StripLayout {
+                    flying_height_m: sp.flying_height_m,
+                    speed: sp.speed,
+                    footprint_m: footprint,
+                    base_m,
+                    exposure_interval: base_m / sp.speed,
+                    images: (length / base_m - 1e-9).ceil().max(0.0) as usize + 1,
+                    flight_height: self.terrain_base_m
+                        + 0.5 * self.terrain_relief_m
+                        + sp.flying_height_m,
+                }
+            })
+            .collect();
         BlockGeometry {
+            strips,
             footprint_m,
             gsd_m: self.pixel_pitch_mm * scale,
             base_m,
@@ -323,6 +476,28 @@ pub struct BlockGeometry {
     pub cross_strip_offsets_m: Vec<f64>,
     /// Ellipsoidal height of the flight (m).
     pub flight_height: f64,
+    /// Per strip in flight order (main, then cross): its height, speed, base, exposure
+    /// interval and number of images (all equal to the fields above without
+    /// [`AimsSpec::strip_plans`]).
+    pub strips: Vec<StripLayout>,
+}
+
+/// The layout of one strip ([`BlockGeometry::strips`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StripLayout {
+    /// Above the mean terrain (m).
+    pub flying_height_m: f64,
+    /// Speed over ground (m/s).
+    pub speed: f64,
+    /// Along-track footprint at the mean terrain (m).
+    pub footprint_m: f64,
+    /// `(1 − forward_overlap) · footprint_m` (m).
+    pub base_m: f64,
+    /// `base_m / speed` (s).
+    pub exposure_interval: f64,
+    pub images: usize,
+    /// Ellipsoidal height of the strip's flight (m).
+    pub flight_height: f64,
 }
 
 /// Main strip or cross strip.
@@ -346,6 +521,14 @@ pub struct AimsStrip {
     /// The shift added to the GNSS fixes of the strip (m, map axes E, N, U) — the truth of a
     /// per-strip GNSS shift parameter.
     pub gnss_shift_in_map: Vector3<f64>,
+    /// Planned flying height above the mean terrain (m) and speed (m/s) of the strip.
+    pub flying_height_m: f64,
+    pub speed: f64,
+    /// Ellipsoidal height flown (m).
+    pub flight_height: f64,
+    /// Time between exposures (s) and base (m) of the strip.
+    pub exposure_interval: f64,
+    pub base_m: f64,
 }
 
 /// A navigation sample in the map frame.
@@ -642,6 +825,11 @@ struct StripDesign {
     normal: [f64; 2],
     offset: f64,
     images: usize,
+    /// Speed (m/s), base (m), exposure interval (s) and ellipsoidal height (m) of the strip.
+    speed: f64,
+    base: f64,
+    interval: f64,
+    flight_height: f64,
 }
 
 impl StripDesign {
@@ -686,20 +874,31 @@ struct Planner<'a> {
     segments: Vec<Segment>,
 }
 
+/// What [`Planner::probe`] measures on the straight after a connector.
+#[derive(Debug, Clone, Copy)]
+struct Probe {
+    /// Cross-track miss from the next strip's line where it passes the strip's centre (m).
+    cross: f64,
+    /// Along coordinate [`PROBE`] seconds into the straight (m).
+    along: f64,
+    /// Ellipsoidal height [`PROBE`] seconds into the straight (m).
+    height: f64,
+}
+
 impl Planner<'_> {
-    fn straight(&self, duration: f64) -> Segment {
+    fn straight(&self, duration: f64, speed: f64, vertical_speed: f64) -> Segment {
         Segment {
             duration,
-            speed: self.spec.speed,
+            speed,
             heading_rate: 0.0,
-            vertical_speed: 0.0,
+            vertical_speed,
         }
     }
 
-    fn turn(&self, angle: f64, rate: f64) -> Segment {
+    fn turn(&self, angle: f64, rate: f64, speed: f64) -> Segment {
         Segment {
             duration: angle.abs() / rate,
-            speed: self.spec.speed,
+            speed,
             heading_rate: rate * angle.signum(),
             vertical_speed: 0.0,
         }
@@ -716,19 +915,20 @@ impl Planner<'_> {
     }
 
     /// Simulates the current plan (its last segment lengthened by `extend` seconds), then
-    /// `extra`, then a long straight. Returns the cross-track miss of the straight from the
-    /// line of `next` where it passes `next`'s centre station (a constant heading is a rhumb
-    /// line, which bows away from a straight line of the tangent plane by ~1 m over 5 km, so the
-    /// miss is measured where the exposures are), and the along coordinate [`PROBE`] seconds
-    /// into the straight (where the aircraft is in steady straight flight).
-    fn probe(&self, extend: f64, extra: &[Segment], next: &StripDesign) -> (f64, f64) {
+    /// `extra`, then a long level straight at `next`'s speed. Returns the cross-track miss of
+    /// the straight from the line of `next` where it passes `next`'s centre station (a constant
+    /// heading is a rhumb line, which bows away from a straight line of the tangent plane by
+    /// ~1 m over 5 km, so the miss is measured where the exposures are), and the along
+    /// coordinate and the height [`PROBE`] seconds into the straight (where the aircraft is in
+    /// steady straight flight).
+    fn probe(&self, extend: f64, extra: &[Segment], next: &StripDesign) -> Probe {
         let mut segments = self.segments.clone();
         if let Some(last) = segments.last_mut() {
             last.duration += extend;
         }
         segments.extend_from_slice(extra);
         let straight_start: f64 = segments.iter().map(|s| s.duration).sum();
-        segments.push(self.straight(PROBE_STRAIGHT));
+        segments.push(self.straight(PROBE_STRAIGHT, next.speed, 0.0));
         let sim = simulate_consistent(&ELLIPSOID, &self.plan(segments), PLANNING_RATE);
         let uv = |s: &NavState| {
             self.axes
@@ -736,7 +936,8 @@ impl Planner<'_> {
         };
         let from =
             (((straight_start + PROBE) * PLANNING_RATE).round() as usize).min(sim.states.len() - 1);
-        let along_probe = dot(next.dir(), uv(&sim.states[from]));
+        let along = dot(next.dir(), uv(&sim.states[from]));
+        let height = sim.states[from].position.height;
         let cross = |p: [f64; 2]| dot(next.normal, p) - next.offset;
         let mut prev = uv(&sim.states[from]);
         for s in &sim.states[from + 1..] {
@@ -744,11 +945,19 @@ impl Planner<'_> {
             let (a, b) = (dot(next.dir(), prev), dot(next.dir(), cur));
             if a < 0.0 && b >= 0.0 {
                 let w = -a / (b - a);
-                return (cross(prev) * (1.0 - w) + cross(cur) * w, along_probe);
+                return Probe {
+                    cross: cross(prev) * (1.0 - w) + cross(cur) * w,
+                    along,
+                    height,
+                };
             }
             prev = cur;
         }
-        (cross(prev), along_probe)
+        Probe {
+            cross: cross(prev),
+            along,
+            height,
+        }
     }
 
     fn duration(&self) -> f64 {
@@ -772,30 +981,66 @@ fn plan_flight(spec: &AimsSpec, frame: &LocalFrame, g: &BlockGeometry) -> Planne
     assert!(spec.num_cross_strips <= 2, "at most two cross strips");
     let axes = BlockAxes::new(spec.strip_heading);
     let mut designs = Vec::new();
+    let layout = |k: usize| g.strips[k];
     for (k, &v) in g.strip_offsets_m.iter().enumerate() {
+        let l = layout(k);
         designs.push(StripDesign {
             kind: StripKind::Main,
             theta: if k % 2 == 0 { 0.0 } else { PI },
             normal: [0.0, 1.0],
             offset: v,
-            images: g.images_per_strip,
+            images: l.images,
+            speed: l.speed,
+            base: l.base_m,
+            interval: l.exposure_interval,
+            flight_height: l.flight_height,
         });
     }
     for (j, &u) in g.cross_strip_offsets_m.iter().enumerate() {
+        let l = layout(designs.len());
         designs.push(StripDesign {
             kind: StripKind::Cross,
             theta: if j == 0 { 1.5 * PI } else { FRAC_PI_2 },
             normal: [1.0, 0.0],
             offset: u,
-            images: g.images_per_cross_strip,
+            images: l.images,
+            speed: l.speed,
+            base: l.base_m,
+            interval: l.exposure_interval,
+            flight_height: l.flight_height,
         });
     }
-    let v = spec.speed;
     let omega = spec.turn_rate;
-    let radius = v / omega;
-    let along0 = |d: &StripDesign| -((d.images - 1) as f64) * g.base_m / 2.0;
-    let strip_time = |d: &StripDesign| (d.images - 1) as f64 * g.exposure_interval;
+    let along0 = |d: &StripDesign| -((d.images - 1) as f64) * d.base / 2.0;
+    let strip_time = |d: &StripDesign| (d.images - 1) as f64 * d.interval;
     let tol = 0.02;
+    // Height changes: the connector is flown at a constant vertical speed ≤
+    // `max_vertical_speed`, lengthened by a climbing straight before the turns if too short;
+    // the commanded change is corrected until the straight after it is at the strip's height.
+    let height_tol = 0.01;
+    let climb = |mut segs: Vec<Segment>, dh: f64, speed: f64| -> Vec<Segment> {
+        if dh == 0.0 {
+            return segs;
+        }
+        let t_turns: f64 = segs.iter().map(|s| s.duration).sum();
+        let need = dh.abs() / spec.max_vertical_speed;
+        if need > t_turns {
+            segs.insert(
+                0,
+                Segment {
+                    duration: (need - t_turns).max(spec.transition),
+                    speed,
+                    heading_rate: 0.0,
+                    vertical_speed: 0.0,
+                },
+            );
+        }
+        let total: f64 = segs.iter().map(|s| s.duration).sum();
+        for s in &mut segs {
+            s.vertical_speed = dh / total;
+        }
+        segs
+    };
 
     let mut p = Planner {
         spec,
@@ -807,10 +1052,11 @@ fn plan_flight(spec: &AimsSpec, frame: &LocalFrame, g: &BlockGeometry) -> Planne
     // Lead-in: straight, S-turn, then on strip 0's line; the start found by fixed-point
     // iteration (a translation of the start moves the whole lead-in with it).
     let first = designs[0];
+    let v = first.speed;
     let lead = [
-        p.straight(spec.lead_in),
-        p.turn(FRAC_PI_2, omega),
-        p.turn(-FRAC_PI_2, omega),
+        p.straight(spec.lead_in, v, 0.0),
+        p.turn(FRAC_PI_2, omega, v),
+        p.turn(-FRAC_PI_2, omega, v),
     ];
     let target = along0(&first) - (spec.lead_in_run - PROBE) * v;
     let mut start_uv = [0.0, 0.0];
@@ -818,10 +1064,10 @@ fn plan_flight(spec: &AimsSpec, frame: &LocalFrame, g: &BlockGeometry) -> Planne
         let start_enu = axes.enu(start_uv);
         let mut start =
             frame.enu_to_geodetic(&nalgebra::Point3::new(start_enu[0], start_enu[1], 0.0));
-        start.height = g.flight_height;
+        start.height = first.flight_height;
         p.start = start;
-        let (cross, along) = p.probe(0.0, &lead, &first);
-        let miss = [target - along, -cross];
+        let pr = p.probe(0.0, &lead, &first);
+        let miss = [target - pr.along, -pr.cross];
         if miss[0].hypot(miss[1]) < tol {
             break;
         }
@@ -830,69 +1076,111 @@ fn plan_flight(spec: &AimsSpec, frame: &LocalFrame, g: &BlockGeometry) -> Planne
     p.segments.extend_from_slice(&lead);
     let t0 = p.duration();
     p.segments
-        .push(p.straight(spec.lead_in_run + strip_time(&first) + spec.run_out));
+        .push(p.straight(spec.lead_in_run + strip_time(&first) + spec.run_out, v, 0.0));
     let mut straights = vec![(t0 + spec.transition, p.duration())];
 
     for k in 1..designs.len() {
         let (cur, next) = (designs[k - 1], designs[k]);
+        let v = next.speed;
+        let radius = v / omega;
         let delta = (next.theta - cur.theta).rem_euclid(TAU);
         let right = [-cur.theta.sin(), cur.theta.cos()];
-        // Each connector is a family of segments with one parameter, solved for a zero
-        // cross-track miss on the next strip; `probe` gives (miss, along coordinate).
-        let (connector, along): (Vec<Segment>, f64) = if (delta - PI).abs() < 1e-6 {
-            // Reversal onto the parallel line `lateral` metres to the right.
-            let lateral = (next.offset - cur.offset) * dot(next.normal, right);
-            let side = lateral.signum();
-            let alpha_min = (omega * spec.transition * 1.05).min(1.0);
-            if lateral.abs() <= 2.0 * radius * alpha_min.cos() {
-                // Bulb: away by α, then 180° + α towards the line.
-                let segs = |alpha: f64| {
-                    vec![
-                        p.turn(-side * alpha, omega),
-                        p.turn(side * (PI + alpha), omega),
-                    ]
-                };
-                let a0 = (lateral.abs() / (2.0 * radius)).clamp(-1.0, 1.0).acos();
-                let max = 89.5f64.to_radians();
-                let miss = |alpha: f64| p.probe(0.0, &segs(alpha), &next).0;
-                let alpha = secant(miss, a0, a0 + 0.01, alpha_min, max, tol);
-                (segs(alpha), p.probe(0.0, &segs(alpha), &next).1)
-            } else {
-                // Racetrack: 90°, a straight leg, 90° (turns tightened if the strips are just
-                // too far apart for a bulb and too close for a leg at the standard rate).
-                let leg_min = spec.transition * 1.05;
-                let r = radius.min((lateral.abs() - v * leg_min) / 2.0);
-                let rate = v / r;
-                let segs = |leg: f64| {
-                    vec![
-                        p.turn(side * FRAC_PI_2, rate),
-                        p.straight(leg),
-                        p.turn(side * FRAC_PI_2, rate),
-                    ]
-                };
-                let leg0 = ((lateral.abs() - 2.0 * r) / v).max(leg_min);
-                let miss = |leg: f64| p.probe(0.0, &segs(leg), &next).0;
-                let leg = secant(miss, leg0, leg0 + 1.0, leg_min, f64::INFINITY, tol);
-                (segs(leg), p.probe(0.0, &segs(leg), &next).1)
+        let reversal = (delta - PI).abs() < 1e-6;
+        // A speed change before a reversal: level steps of one transition each after the
+        // run-out (before a 270° loop the loop's first transition does it).
+        if reversal && (next.speed - cur.speed).abs() > 1e-9 {
+            let steps = ((next.speed - cur.speed).abs() / spec.max_speed_step).ceil() as usize;
+            for i in 1..=steps {
+                let s = cur.speed + (next.speed - cur.speed) * i as f64 / steps as f64;
+                p.segments.push(p.straight(spec.transition, s, 0.0));
             }
-        } else if (delta - FRAC_PI_2).abs() < 1e-6 || (delta - 1.5 * PI).abs() < 1e-6 {
-            // 270° loop away from the target direction (so it comes back across the block),
-            // placed by lengthening the straight before it.
-            let side = if (delta - 1.5 * PI).abs() < 1e-6 {
-                1.0
+        }
+        let dh = next.flight_height - cur.flight_height;
+        // Each connector is a family of segments with one parameter, solved for a zero
+        // cross-track miss on the next strip; `probe` gives the miss, the along coordinate and
+        // the height. Returns the connector, the lengthening of the straight before it and the
+        // probe.
+        let solve = |dh: f64| -> (Vec<Segment>, f64, Probe) {
+            if reversal {
+                // Reversal onto the parallel line `lateral` metres to the right.
+                let lateral = (next.offset - cur.offset) * dot(next.normal, right);
+                let side = lateral.signum();
+                let alpha_min = (omega * spec.transition * 1.05).min(1.0);
+                if lateral.abs() <= 2.0 * radius * alpha_min.cos() {
+                    // Bulb: away by α, then 180° + α towards the line.
+                    let segs = |alpha: f64| {
+                        climb(
+                            vec![
+                                p.turn(-side * alpha, omega, v),
+                                p.turn(side * (PI + alpha), omega, v),
+                            ],
+                            dh,
+                            v,
+                        )
+                    };
+                    let a0 = (lateral.abs() / (2.0 * radius)).clamp(-1.0, 1.0).acos();
+                    let max = 89.5f64.to_radians();
+                    let miss = |alpha: f64| p.probe(0.0, &segs(alpha), &next).cross;
+                    let alpha = secant(miss, a0, a0 + 0.01, alpha_min, max, tol);
+                    (segs(alpha), 0.0, p.probe(0.0, &segs(alpha), &next))
+                } else {
+                    // Racetrack: 90°, a straight leg, 90° (turns tightened if the strips are
+                    // just too far apart for a bulb and too close for a leg at the standard
+                    // rate).
+                    let leg_min = spec.transition * 1.05;
+                    let r = radius.min((lateral.abs() - v * leg_min) / 2.0);
+                    let rate = v / r;
+                    let segs = |leg: f64| {
+                        climb(
+                            vec![
+                                p.turn(side * FRAC_PI_2, rate, v),
+                                p.straight(leg, v, 0.0),
+                                p.turn(side * FRAC_PI_2, rate, v),
+                            ],
+                            dh,
+                            v,
+                        )
+                    };
+                    let leg0 = ((lateral.abs() - 2.0 * r) / v).max(leg_min);
+                    let miss = |leg: f64| p.probe(0.0, &segs(leg), &next).cross;
+                    let leg = secant(miss, leg0, leg0 + 1.0, leg_min, f64::INFINITY, tol);
+                    (segs(leg), 0.0, p.probe(0.0, &segs(leg), &next))
+                }
+            } else if (delta - FRAC_PI_2).abs() < 1e-6 || (delta - 1.5 * PI).abs() < 1e-6 {
+                // 270° loop away from the target direction (so it comes back across the
+                // block), placed by lengthening the straight before it.
+                let side = if (delta - 1.5 * PI).abs() < 1e-6 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let loop_turn = climb(vec![p.turn(side * 1.5 * PI, omega, v)], dh, v);
+                let miss = |extend: f64| p.probe(extend, &loop_turn, &next).cross;
+                let min = -(spec.run_out - 2.0).max(0.0);
+                let extend = secant(miss, 0.0, 10.0, min, f64::INFINITY, tol);
+                let pr = p.probe(extend, &loop_turn, &next);
+                (loop_turn, extend, pr)
             } else {
-                -1.0
-            };
-            let loop_turn = [p.turn(side * 1.5 * PI, omega)];
-            let miss = |extend: f64| p.probe(extend, &loop_turn, &next).0;
-            let min = -(spec.run_out - 2.0).max(0.0);
-            let extend = secant(miss, 0.0, 10.0, min, f64::INFINITY, tol);
+                panic!("unsupported strip direction change {delta} rad");
+            }
+        };
+        let mut dh_cmd = dh;
+        let (mut connector, mut extend, mut pr) = solve(dh_cmd);
+        if dh != 0.0 {
+            for _ in 0..6 {
+                let err = next.flight_height - pr.height;
+                if err.abs() < height_tol {
+                    break;
+                }
+                dh_cmd += err;
+                (connector, extend, pr) = solve(dh_cmd);
+            }
+        }
+        if extend != 0.0 {
             p.segments.last_mut().expect("non-empty").duration += extend;
             straights.last_mut().expect("non-empty").1 += extend;
-            (loop_turn.to_vec(), p.probe(0.0, &loop_turn, &next).1)
-        } else {
-            panic!("unsupported strip direction change {delta} rad");
-        };
+        }
+        let along = pr.along;
         let run_in = (along0(&next) - along) / v;
         assert!(
             run_in >= 1.0,
@@ -905,7 +1193,7 @@ fn plan_flight(spec: &AimsSpec, frame: &LocalFrame, g: &BlockGeometry) -> Planne
         if k + 1 == designs.len() {
             straight += 30.0; // the end of the data, for the smoother
         }
-        p.segments.push(p.straight(straight));
+        p.segments.push(p.straight(straight, v, 0.0));
         straights.push((straight_start + spec.transition, p.duration()));
     }
     if designs.len() == 1 {
@@ -1042,7 +1330,7 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
     let mut strips = Vec::new();
     for (k, d) in flight.designs.iter().enumerate() {
         let (s0, s1) = flight.straights[k];
-        let a0 = -((d.images - 1) as f64) * g.base_m / 2.0;
+        let a0 = -((d.images - 1) as f64) * d.base / 2.0;
         let from = (s0 / dt).ceil() as usize;
         assert!(
             along(d, &truth[from]) < a0,
@@ -1053,14 +1341,14 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
             .expect("the strip reaches its first exposure station");
         let (la, lb) = (along(d, &truth[i - 1]), along(d, &truth[i]));
         let t_first = truth[i - 1].time + (a0 - la) / (lb - la) * dt;
-        let t_last = t_first + (d.images - 1) as f64 * g.exposure_interval;
+        let t_last = t_first + (d.images - 1) as f64 * d.interval;
         assert!(
             t_last + spec.time_offset.abs() + 1.0 < s1,
             "strip {k}: exposures run past the straight"
         );
         let first_image = images.len();
         for j in 0..d.images {
-            let time_camera = t_first + j as f64 * g.exposure_interval;
+            let time_camera = t_first + j as f64 * d.interval;
             let time_ins = time_camera + spec.time_offset;
             let truth_ins = sample_states(&truth, None, time_ins);
             let truth_ins_in_map = nav_sample_in_map(&frame, &truth_ins);
@@ -1087,6 +1375,11 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
             images: first_image..images.len(),
             straight: (s0, s1),
             gnss_shift_in_map: shifts[k],
+            flying_height_m: g.strips[k].flying_height_m,
+            speed: d.speed,
+            flight_height: d.flight_height,
+            exposure_interval: d.interval,
+            base_m: d.base,
         });
     }
     drop(nav_states);
@@ -1101,7 +1394,12 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
         Vector3::new(en[0], en[1], spec.terrain_height(en[0], en[1]))
     };
     let mut candidates: Vec<(PointKind, Vector3<f64>)> = Vec::new();
-    let half = 0.5 * g.footprint_m[0].max(g.footprint_m[1]);
+    let highest = g
+        .strips
+        .iter()
+        .map(|s| s.flying_height_m)
+        .fold(spec.flying_height_m, f64::max);
+    let half = 0.5 * g.footprint_m[0].max(g.footprint_m[1]) * highest / spec.flying_height_m;
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for im in &images {
         let uv = axes.uv(&im.projection_centre_in_map);

@@ -52,7 +52,10 @@
 //! the boresight φ/ω and the offset y against ω. A surveyed offset and a known IO make dt
 //! (σ ≈ 0.17 ms) and ω, κ (≈ 2–3″) determinable; φ then still correlates with dt (+0.98). The
 //! per-strip GNSS shift biases ω by its image-weighted mean across track over the flying
-//! height (5–14″ for σ 3 cm shifts).
+//! height (5–14″ for σ 3 cm shifts). [`IsoSetup::estimate_strip_shifts`] estimates one
+//! position shift per strip instead (the image's strip from the mission); on straight strips
+//! flown at one speed the shifts also take `v·dt`, so dt then needs to be known or a prior
+//! ([`IsoSetup::time_offset_prior_sigma`]), and the shift across track trades against ω.
 
 use std::collections::HashMap;
 
@@ -110,6 +113,13 @@ pub struct IsoSetup {
     /// room for the GNSS errors the smoother's covariance does not know (the per-strip shift).
     /// 0 (default): the covariance as it is.
     pub ins_position_sigma_floor: f64,
+    /// Estimate one GNSS/INS position shift per strip ([`Boresight::estimate_strip_shifts`]);
+    /// default false.
+    pub estimate_strip_shifts: bool,
+    /// A-priori σ of the offset per body axis (m) and of the time offset (s), a prior with the
+    /// initial value as mean ([`Boresight::sigma_offset_prior`]); default `None`.
+    pub offset_prior_sigma: Option<[f64; 3]>,
+    pub time_offset_prior_sigma: Option<f64>,
 }
 
 impl Default for IsoSetup {
@@ -145,6 +155,9 @@ impl Default for IsoSetup {
                 10.0 / ARCSEC,
             ],
             ins_position_sigma_floor: 0.0,
+            estimate_strip_shifts: false,
+            offset_prior_sigma: None,
+            time_offset_prior_sigma: None,
         }
     }
 }
@@ -188,6 +201,10 @@ impl IsoSetup {
             estimate_rotation: self.estimate_rotation,
             estimate_offset: self.estimate_offset,
             estimate_time_offset: self.estimate_time_offset,
+            sigma_rotation_prior: None,
+            sigma_offset_prior: self.offset_prior_sigma,
+            sigma_time_offset_prior: self.time_offset_prior_sigma,
+            estimate_strip_shifts: self.estimate_strip_shifts,
         }
     }
 }
@@ -518,6 +535,7 @@ pub fn ins_observation(
     }
     InsObservation {
         image: k,
+        strip: Some(mission.images[k].strip),
         pose: InsPose {
             pos_ins_in_map: nav.pos_in_map,
             rot_map_from_body: UnitQuaternion::from_matrix(&nav.rot_map_from_body),

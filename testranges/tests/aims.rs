@@ -349,3 +349,211 @@ fn gnss_fixes_carry_the_lever_arm_and_the_strip_shifts() {
         assert!(off < 4.0 * sigma * (3.0 / n).sqrt(), "strip {k}: {off}");
     }
 }
+
+fn calibration_mission() -> &'static (AimsMission, Duration) {
+    static MISSION: OnceLock<(AimsMission, Duration)> = OnceLock::new();
+    MISSION.get_or_init(|| {
+        let clock = Instant::now();
+        let m = simulate(&AimsSpec::calibration_flight(), SEED);
+        (m, clock.elapsed())
+    })
+}
+
+#[test]
+fn calibration_flight_flies_its_heights_and_speeds_level() {
+    let (m, time) = calibration_mission();
+    let spec = &m.spec;
+    let plans = spec.strip_plans.as_ref().expect("per-strip plans");
+    assert_eq!(m.strips.len(), plans.len());
+    let duration = m.truth.last().unwrap().time;
+    println!(
+        "calibration flight (seed {SEED}): {:.1} s to simulate; {duration:.0} s of flight, {} images, {} points, {} observations, {} GNSS fixes ({} refused)",
+        time.as_secs_f64(),
+        m.images.len(),
+        m.points.len(),
+        m.observations.len(),
+        m.gnss.len(),
+        m.gnss_rejected
+    );
+    assert!(
+        time.as_secs_f64() < 20.0,
+        "simulation took {:.1} s",
+        time.as_secs_f64()
+    );
+    let rate = spec.imu_rate;
+    for (k, (s, plan)) in m.strips.iter().zip(plans).enumerate() {
+        assert_eq!(s.flying_height_m, plan.flying_height_m);
+        assert_eq!(s.speed, plan.speed);
+        let first = &m.images[s.images.start];
+        let last = &m.images[s.images.end - 1];
+        // Level, on height and at speed from the start of the straight (the end of the
+        // transition into it) to the last exposure.
+        assert!(
+            first.time_camera > s.straight.0 + 1.0,
+            "strip {k}: no level run-in"
+        );
+        let (mut dh, mut dv, mut tilt) = (0.0f64, 0.0f64, 0.0f64);
+        let from = (s.straight.0 * rate).ceil() as usize;
+        let to = (last.time_ins * rate).ceil() as usize;
+        for st in &m.truth[from..=to] {
+            dh = dh.max((st.position.height - s.flight_height).abs());
+            dv = dv.max((st.vel_in_ned.norm() - s.speed).abs());
+            let (roll, pitch, _) = st.rot_nav_from_body.euler_angles();
+            tilt = tilt.max(roll.abs()).max(pitch.abs());
+        }
+        println!(
+            "  strip {k} {:?}: {:3.0} m, {:2.0} m/s, heading {:6.1}°, {:2} images every {:.3} s (base {:.1} m), straight from {:.1} s, first exposure {:.1} s; max |Δh| {:.3} m, |Δv| {:.4} m/s, roll/pitch {:.4}°",
+            s.kind,
+            s.flying_height_m,
+            s.speed,
+            s.heading.to_degrees(),
+            s.images.len(),
+            s.exposure_interval,
+            s.base_m,
+            s.straight.0,
+            first.time_camera,
+            dh,
+            dv,
+            tilt.to_degrees()
+        );
+        assert!(dh < 1.0, "strip {k}: height off by {dh} m");
+        assert!(dv < 0.2, "strip {k}: speed off by {dv} m/s");
+        assert!(
+            tilt < 0.01f64.to_radians(),
+            "strip {k}: roll/pitch {tilt} rad"
+        );
+        // The exposure interval is the strip's base at its own height and speed.
+        let footprint = spec.sensor_size_mm()[0] * s.flying_height_m / spec.focal_mm;
+        let base = (1.0 - spec.forward_overlap) * footprint;
+        assert!(
+            (s.base_m - base).abs() < 1e-9 && (s.exposure_interval - base / s.speed).abs() < 1e-12
+        );
+    }
+    // The heights and speeds of the preset: both heights at both speeds, in both directions.
+    let main: Vec<_> = m
+        .strips
+        .iter()
+        .filter(|s| s.kind == StripKind::Main)
+        .map(|s| {
+            (
+                s.flying_height_m,
+                s.speed,
+                s.heading.to_degrees().round() as i64,
+            )
+        })
+        .collect();
+    for h in [300.0, 600.0] {
+        for v in [55.0, 85.0] {
+            assert!(
+                main.iter().any(|&(a, b, _)| a == h && b == v),
+                "{h} m at {v} m/s"
+            );
+        }
+        let dirs: HashSet<i64> = main.iter().filter(|s| s.0 == h).map(|s| s.2).collect();
+        assert_eq!(dirs.len(), 2, "{h} m in both directions");
+    }
+    let cross = m
+        .strips
+        .iter()
+        .filter(|s| s.kind == StripKind::Cross)
+        .count();
+    assert_eq!(cross, 2);
+    // The height changes stay within the climb rate, the speed changes are gentle.
+    let climb = m
+        .truth
+        .iter()
+        .map(|s| s.vel_in_ned.z.abs())
+        .fold(0.0f64, f64::max);
+    let accel = m
+        .truth
+        .windows(2)
+        .map(|w| (w[1].vel_in_ned.norm() - w[0].vel_in_ned.norm()).abs() * rate)
+        .fold(0.0f64, f64::max);
+    println!(
+        "  max climb/descent rate {climb:.2} m/s, max longitudinal acceleration {accel:.2} m/s²"
+    );
+    assert!(climb <= spec.max_vertical_speed + 0.05, "climb {climb}");
+    assert!(accel < 1.0, "acceleration {accel}");
+}
+
+#[test]
+fn calibration_flight_images_overlap_and_navigation() {
+    let (m, _) = calibration_mission();
+    let spec = &m.spec;
+    let sets: Vec<HashSet<usize>> = (0..m.images.len())
+        .map(|i| m.points_of_image(i).into_iter().collect())
+        .collect();
+    let fewest = sets.iter().map(|s| s.len()).min().unwrap();
+    let most = sets.iter().map(|s| s.len()).max().unwrap();
+    println!("calibration flight: points per image {fewest}–{most}");
+    assert!(fewest >= 30, "an image sees only {fewest} points");
+    // Forward overlap per strip: the base against the footprint at the height above the
+    // terrain below the two projection centres, and the shared points.
+    for (k, s) in m.strips.iter().enumerate() {
+        let (mut lo, mut hi, mut share) = (f64::INFINITY, 0.0f64, f64::INFINITY);
+        for i in s.images.start..s.images.end - 1 {
+            let (a, b) = (
+                m.images[i].projection_centre_in_map,
+                m.images[i + 1].projection_centre_in_map,
+            );
+            let mid = 0.5 * (a + b);
+            let h = mid.z - spec.terrain_height(mid.x, mid.y);
+            let footprint = spec.sensor_size_mm()[0] * h / spec.focal_mm;
+            let overlap = 1.0 - (b - a).xy().norm() / footprint;
+            lo = lo.min(overlap);
+            hi = hi.max(overlap);
+            let common = sets[i].intersection(&sets[i + 1]).count();
+            share = share.min(common as f64 / sets[i].len().min(sets[i + 1].len()) as f64);
+        }
+        println!(
+            "  strip {k}: forward overlap {:.1}–{:.1} % (nominal {:.0} %), consecutive images share ≥ {:.0} % of their points",
+            100.0 * lo,
+            100.0 * hi,
+            100.0 * spec.forward_overlap,
+            100.0 * share
+        );
+        assert!(
+            lo > spec.forward_overlap - 0.03 && hi < spec.forward_overlap + 0.03,
+            "strip {k}: {lo} {hi}"
+        );
+        assert!(share >= 0.5, "strip {k}: {share}");
+    }
+    // Control and check points have at least two rays each.
+    let mut rays = vec![0usize; m.points.len()];
+    for o in &m.observations {
+        rays[o.point] += 1;
+    }
+    for (p, n) in m.points.iter().zip(&rays) {
+        assert!(*n >= 2, "point {} ({:?}) in {n} images", p.id, p.kind);
+    }
+
+    // The smoothed NavSample against truth + strip shift, at the filter's level.
+    let (mut p2, mut a2, mut n) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+    let (mut pmax, mut amax) = (0.0f64, 0.0f64);
+    for im in &m.images {
+        let shift = m.strips[im.strip].gnss_shift_in_map;
+        let truth = nav_sample_in_map(&m.frame, &m.truth_at(im.time_camera));
+        let nav = &im.nav_in_map;
+        let dp = nav.pos_in_map - truth.pos_in_map - shift;
+        let da =
+            orient_ins::log_so3(&(truth.rot_map_from_body.transpose() * nav.rot_map_from_body));
+        p2 += dp.component_mul(&dp);
+        a2 += da.component_mul(&da);
+        pmax = pmax.max(dp.norm());
+        amax = amax.max(da.norm());
+        n += 1.0;
+        // The truth pose is taken `time_offset` later than the camera time: v·dt along track.
+        let along = (im.truth_ins_in_map.pos_in_map - truth.pos_in_map).norm();
+        let v = m.strips[im.strip].speed;
+        assert!((along - v * m.time_offset).abs() < 0.01, "{along}");
+    }
+    let rms = |v: Vector3<f64>| (v / n).map(f64::sqrt);
+    let (p, a) = (rms(p2), rms(a2) * ARCSEC);
+    println!(
+        "  smoothed NavSample − (truth + strip shift) at {} exposures: position RMS E {:.4} N {:.4} U {:.4} m (max {:.4}), attitude RMS {:.2}″ {:.2}″ {:.2}″ (max {:.2}″)",
+        m.images.len(), p.x, p.y, p.z, pmax, a.x, a.y, a.z, amax * ARCSEC
+    );
+    assert!(p.norm() < 0.03, "position RMS {p}");
+    assert!(pmax < 0.06, "position max {pmax}");
+    assert!(a.x < 5.0 && a.y < 5.0 && a.z < 10.0, "attitude RMS {a}");
+}

@@ -192,12 +192,15 @@ pub fn row_major<const D: usize>(m: &SMatrix<f64, D, D>) -> Vec<f64> {
 /// | 2 | boresight `rot_body_from_cam` `R_bc`, quaternion `[w, x, y, z]` | 4 | – |
 /// | 3 | `offset_in_body` `o`: projection centre relative to the INS centre, body frame | 3 | m |
 /// | 4 | time offset `dt`, `t_ins = t_camera + dt` | 1 | s |
+/// | 5 | `shift_in_map` `s`: position shift of the GPS/INS (e.g. of its strip), map axes | 3 | m |
 ///
-/// With the trajectory moved to the exposure, `p(dt) = p + v·dt`, `R_mb(dt) = R_mb·Exp(ω·dt)`,
+/// Block 5 is the per-strip GNSS/INS position shift when estimated (one free block per strip);
+/// a known (zero) shift is a fixed block shared by the observations — one residual type for
+/// both. With the trajectory moved to the exposure, `p(dt) = p + v·dt`, `R_mb(dt) = R_mb·Exp(ω·dt)`,
 /// the residual (6) is
 ///
 /// ```text
-/// r_pos = X0 − (p(dt) + R_mb(dt)·o)                       (m, map axes)
+/// r_pos = X0 − (p(dt) + s + R_mb(dt)·o)                   (m, map axes)
 /// r_att = Log(R_mb(dt)ᵀ · R_mc · R_bcᵀ),  R_mc = R_cmᵀ    (rad, rotation vector, body axes)
 /// ```
 ///
@@ -216,7 +219,7 @@ pub struct InsPose {
     pub rate_in_body: Vector3<f64>,
 }
 
-const INS_POSE_BLOCKS: [usize; 5] = [4, 3, 4, 3, 1];
+const INS_POSE_BLOCKS: [usize; 6] = [4, 3, 4, 3, 1, 3];
 
 impl InsPose {
     pub const ROT_CAM_FROM_MAP: usize = 0;
@@ -224,6 +227,7 @@ impl InsPose {
     pub const ROT_BODY_FROM_CAM: usize = 2;
     pub const OFFSET_IN_BODY: usize = 3;
     pub const TIME_OFFSET: usize = 4;
+    pub const SHIFT_IN_MAP: usize = 5;
 
     /// `W = L⁻¹` for the 6 × 6 covariance `Σ = L Lᵀ` of the residual, in residual order:
     /// position (m², map axes) then attitude error (rad², about the body axes, as a
@@ -282,6 +286,7 @@ impl Residual for InsPose {
         let bore = RotationBlock::new(parameters[Self::ROT_BODY_FROM_CAM], "rot_body_from_cam")?;
         let offset = Vector3::from_column_slice(parameters[Self::OFFSET_IN_BODY]);
         let dt = parameters[Self::TIME_OFFSET][0];
+        let shift = Vector3::from_column_slice(parameters[Self::SHIFT_IN_MAP]);
 
         let omega = self.rate_in_body;
         let rot_mb_dt =
@@ -289,7 +294,7 @@ impl Residual for InsPose {
         let rot_mb_dt_offset = rot_mb_dt * offset;
         // X0 − p first: both are large map coordinates, their difference is small and exact
         // enough, the dt terms are added to it.
-        let r_pos = (x0 - self.pos_ins_in_map) - (self.vel_in_map * dt + rot_mb_dt_offset);
+        let r_pos = (x0 - self.pos_ins_in_map) - (shift + self.vel_in_map * dt + rot_mb_dt_offset);
         // E = R_mb(dt)ᵀ · R_mc · R_cb (body ← body).
         let rot_bm_dt = rot_mb_dt.transpose();
         let rot_mc = cam.rot.transpose();
@@ -340,6 +345,10 @@ impl Residual for InsPose {
             let datt = -(jr_inv * (et * omega));
             j[..3].copy_from_slice(dpos.as_slice());
             j[3..6].copy_from_slice(datt.as_slice());
+        }
+        if let Some(j) = jac[Self::SHIFT_IN_MAP].as_deref_mut() {
+            j.fill(0.0);
+            write_block(j, 0, &(-Matrix3::identity()));
         }
         check_jacobians_finite("INS pose Jacobian", &jac)
     }
@@ -458,6 +467,54 @@ impl Residual for GnssAntenna {
     }
 }
 
+/// A prior on a rotation block (quaternion `[w, x, y, z]`, e.g. the boresight
+/// `rot_body_from_cam`): `r = Log(R₀ᵀ·R)` (rad, the right perturbation `R = R₀·Exp(r)`, i.e.
+/// about the axes of the rotated frame, as the tangent of [`crate::So3Quaternion`]). Weight
+/// it with `diag(1/σ)` per axis. Block: the quaternion (4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotationPrior {
+    pub mean: UnitQuaternion<f64>,
+}
+
+const ROTATION_PRIOR_BLOCKS: [usize; 1] = [4];
+
+impl Residual for RotationPrior {
+    fn num_residuals(&self) -> usize {
+        3
+    }
+
+    fn parameter_block_sizes(&self) -> &[usize] {
+        &ROTATION_PRIOR_BLOCKS
+    }
+
+    fn evaluate(
+        &self,
+        parameters: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<JacobianSlots<'_, '_>>,
+    ) -> Result<(), EvalError> {
+        let q = RotationBlock::new(parameters[0], "rotation prior")?;
+        let rot0t = self.mean.to_rotation_matrix().into_inner().transpose();
+        let e = rot0t * q.rot;
+        let r = log_so3(&e);
+        residuals.copy_from_slice(r.as_slice());
+        check_finite("rotation prior residual", residuals)?;
+        let Some(jac) = jacobians else {
+            return Ok(());
+        };
+        if let Some(j) = jac[0].as_deref_mut() {
+            let jr_inv = right_jacobian_inv_so3(&r);
+            let et = e.transpose();
+            let mut m = SMatrix::<f64, 3, 4>::zeros();
+            for (k, dk) in q.derivatives().iter().enumerate() {
+                m.set_column(k, &(jr_inv * vee_of_skew_part(&(et * rot0t * dk))));
+            }
+            write_block(j, 0, &m);
+        }
+        check_jacobians_finite("rotation prior Jacobian", &jac)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -533,13 +590,14 @@ mod tests {
         }
     }
 
-    fn ins_params(t: &Truth) -> [Vec<f64>; 5] {
+    fn ins_params(t: &Truth) -> [Vec<f64>; 6] {
         [
             quat(&t.rot_cam_from_map).to_vec(),
             t.centre_in_map.as_slice().to_vec(),
             quat(&t.rot_body_from_cam).to_vec(),
             t.offset_in_body.as_slice().to_vec(),
             vec![t.dt],
+            vec![0.0; 3],
         ]
     }
 
@@ -574,6 +632,7 @@ mod tests {
         perturbed[2] = quat(&rot([0.4, -0.3, 2.5])).to_vec();
         perturbed[3] = vec![1.2, 0.4, -0.3];
         perturbed[4] = vec![-0.021];
+        perturbed[5] = vec![0.04, -0.07, 0.11];
         for p in [ins_params(&base), perturbed] {
             for omega in [base.ins.rate_in_body, Vector3::new(0.4, -0.7, 0.25)] {
                 let res = InsPose {
@@ -606,12 +665,63 @@ mod tests {
         let mut r = [0.0; 6];
         {
             let mut slots: Vec<Option<&mut [f64]>> =
-                vec![None, None, Some(&mut bore), None, Some(&mut dt)];
+                vec![None, None, Some(&mut bore), None, Some(&mut dt), None];
             t.ins.evaluate(&params, &mut r, Some(&mut slots)).unwrap();
         }
         assert_eq!(r, r_all);
         assert_eq!(bore, all[2]);
         assert_eq!(dt, all[4]);
+    }
+
+    #[test]
+    fn gnss_ins_strip_shift_enters_the_position_residual_with_minus_identity() {
+        let t = truth();
+        let p = ins_params(&t);
+        let mut shifted = p.clone();
+        let s = Vector3::new(0.03, -0.02, 0.05);
+        shifted[5] = s.as_slice().to_vec();
+        let (mut r0, mut r1) = ([0.0; 6], [0.0; 6]);
+        t.ins.evaluate(&slices(&p), &mut r0, None).unwrap();
+        t.ins.evaluate(&slices(&shifted), &mut r1, None).unwrap();
+        for a in 0..3 {
+            assert!((r1[a] - r0[a] + s[a]).abs() < 1e-9, "{r0:?} {r1:?}");
+            assert_eq!(r1[a + 3], r0[a + 3]);
+        }
+        // The same as moving the observed INS position by the shift.
+        let mut ins = t.ins;
+        ins.pos_ins_in_map += s;
+        let mut r2 = [0.0; 6];
+        ins.evaluate(&slices(&p), &mut r2, None).unwrap();
+        assert!((0..6).all(|i| (r1[i] - r2[i]).abs() < 1e-9));
+        let mut jac = vec![0.0; 18];
+        {
+            let mut slots: Vec<Option<&mut [f64]>> =
+                vec![None, None, None, None, None, Some(&mut jac)];
+            t.ins
+                .evaluate(&slices(&shifted), &mut r2, Some(&mut slots))
+                .unwrap();
+        }
+        let expected: Vec<f64> = (0..18)
+            .map(|k| if k < 9 && k % 4 == 0 { -1.0 } else { 0.0 })
+            .collect();
+        assert_eq!(jac, expected);
+    }
+
+    #[test]
+    fn rotation_prior_is_the_right_perturbation_with_consistent_jacobians() {
+        let mean = rot([0.01, -0.02, 1.57]);
+        let delta = Vector3::new(2e-3, -5e-4, 1e-3);
+        let prior = RotationPrior { mean };
+        let q = mean * UnitQuaternion::from_scaled_axis(delta);
+        let mut r = [0.0; 3];
+        prior.evaluate(&[&quat(&q)], &mut r, None).unwrap();
+        assert!((Vector3::from(r) - delta).norm() < 1e-12, "{r:?}");
+        prior.evaluate(&[&quat(&mean)], &mut r, None).unwrap();
+        assert!(r.iter().all(|v| v.abs() < 1e-14));
+        for p in [quat(&mean), quat(&q), quat(&rot([0.4, -0.3, 2.5]))] {
+            let check = check_jacobians(&prior, &[&p], 1e-7).unwrap();
+            assert!(check.max_relative_error < 1e-6, "{check:?}");
+        }
     }
 
     #[test]
@@ -719,12 +829,13 @@ mod tests {
         let rot_mc = UnitQuaternion::from_matrix(
             &(rot_mb * t.rot_body_from_cam.to_rotation_matrix().into_inner()),
         );
-        let params: [Vec<f64>; 5] = [
+        let params: [Vec<f64>; 6] = [
             quat(&rot_mc.inverse()).to_vec(),
             x0.as_slice().to_vec(),
             quat(&t.rot_body_from_cam).to_vec(),
             vec![0.0; 3],
             vec![0.0],
+            vec![0.0; 3],
         ];
         let h = 1e-6;
         let mut jac = Matrix6::zeros();

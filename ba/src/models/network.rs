@@ -412,14 +412,16 @@ impl Network {
         }
         let boresight = match (&self.boresight, self.ins_observations.is_empty()) {
             (Some(b), _) => {
-                let blocks = b.add_blocks(&mut problem)?;
+                let mut blocks = b.add_blocks(&mut problem)?;
                 add_ins_observations(
                     &mut problem,
                     &self.ins_observations,
                     &rotations,
                     &centres,
-                    &blocks,
+                    &mut blocks,
+                    b.estimate_strip_shifts,
                 )?;
+                b.add_priors(&mut problem, &blocks, prior_group)?;
                 Some(blocks)
             }
             (None, true) => None,
@@ -629,6 +631,7 @@ impl Network {
         let (prior_cost, _) = group_cost(blocks.prior_group).unwrap_or((0.0, 0));
         let (ins_cost, ins_n) = blocks
             .boresight
+            .as_ref()
             .and_then(|b| group_cost(b.group))
             .unwrap_or((0.0, 0));
         // A prior counts only the parameters it has a σ for.
@@ -637,7 +640,11 @@ impl Network {
             .iter()
             .map(|p| p.sigma.iter().filter(|s| s.is_some()).count())
             .sum::<usize>()
-            + 3 * self.centre_priors.len();
+            + 3 * self.centre_priors.len()
+            + self
+                .boresight
+                .as_ref()
+                .map_or(0, Boresight::num_prior_observations);
         let num_observations = image_n + control_n + distance_n + prior_n + ins_n;
         let num_unknowns = summary.num_effective_parameters;
         let redundancy = num_observations.saturating_sub(num_unknowns);
@@ -756,7 +763,20 @@ impl Network {
                 .boresight
                 .as_ref()
                 .zip(blocks.boresight.as_ref())
-                .map(|(b, ids)| b.estimate(ids, q, s2)),
+                .map(|(b, ids)| {
+                    // The camera on the INS: the one of the first GPS/INS image.
+                    let camera = self
+                        .ins_observations
+                        .first()
+                        .and_then(|o| self.images.get(o.image))
+                        .and_then(|im| {
+                            Some((
+                                *blocks.cameras.get(im.camera)?,
+                                &self.cameras[im.camera].estimate,
+                            ))
+                        });
+                    b.estimate(problem, ids, q, s2, camera)
+                }),
         }
     }
 }
