@@ -7,6 +7,13 @@
 //! offset, c, xp, yp; 2 GCPs; ≤ 10 tie points per image), the IO known (a lab calibration),
 //! and the IO known with 8 GCPs.
 //!
+//! Two-step beside integrated (seed eq. 8–12): the boresight rotation from a classical AT of the
+//! same flight (all tie points, 8 GCPs, c, xp, yp free) against the GPS/INS attitudes agrees
+//! with the integrated estimate within their combined σ (asserted < 3σ per axis). The two-step
+//! offset is printed, not compared: it has no time offset, so its x takes the mean `v·dt`
+//! (+18 / +28 cm ≈ 70 m/s × 3 ms), and its z the AT's error of c (decimetres to metres with c
+//! free): its σ from the scatter over the epochs does not see errors common to all epochs.
+//!
 //! Asserted (held on both seeds): every error < 3.5σ; the time offset separated from the
 //! offset (σ dt < 1 ms and no offset-x/time-offset warning) in every configuration.
 //! Measured, not met (printed): σ dt ≈ 0.25 ms (the 0.2 ms bound is about 1σ; errors
@@ -16,9 +23,15 @@
 //! heights). Reaching 3″ / 1 cm / 0.2 ms needs more than this flight: more strips and images
 //! (σ scales with 1/√n), a third speed or height, or a surveyed offset.
 
+use nalgebra::Point3;
 use orient_ba::Options;
+use orient_calib::boresight::{two_step_boresight, BoresightEpoch};
+use orient_ins::log_so3;
+use orient_testranges::aims::AimsMission;
 use orient_testranges::aims::{simulate, AimsSpec};
-use orient_testranges::aims_network::{boresight_error, iso_network, IsoSetup};
+use orient_testranges::aims_network::{
+    boresight_error, classical_at_network, iso_network, IsoSetup,
+};
 
 const ARCSEC: f64 = 206_264.806_247_096_36;
 
@@ -58,6 +71,7 @@ fn calibration_flight_separates_the_time_offset_from_the_offset() {
     };
     for seed in [31u64, 32] {
         let m = simulate(&spec, seed);
+        let (two_step, two_step_err) = two_step_from_classical_at(&m, &options);
         println!(
             "seed {seed}: {} images, {} strips; errors (estimate − truth) and σ",
             m.images.len(),
@@ -74,6 +88,7 @@ fn calibration_flight_separates_the_time_offset_from_the_offset() {
             "dt ms",
             "σ ms"
         );
+        let mut first = true;
         for (label, setup) in &configurations {
             let (mut net, _) = iso_network(&m, setup);
             let r = net
@@ -102,6 +117,33 @@ fn calibration_flight_separates_the_time_offset_from_the_offset() {
             for w in &est.warnings {
                 println!("    warning: {w}");
             }
+            if std::mem::take(&mut first) {
+                // Two-step against this (the issue's) configuration.
+                let d = log_so3(
+                    &(two_step.rot_body_from_cam.transpose()
+                        * est
+                            .boresight
+                            .rot_body_from_cam
+                            .to_rotation_matrix()
+                            .matrix()),
+                );
+                println!(
+                    "    two-step (classical AT, 8 GCPs): angle error {} ″ σ {} ″; offset error {} cm σ {} cm; integrated − two-step {} ″",
+                    fmt3(two_step_err.0, ARCSEC),
+                    fmt3(two_step.sigma_rotation.into(), ARCSEC),
+                    fmt3(two_step_err.1, 100.0),
+                    fmt3(two_step.sigma_offset.into(), 100.0),
+                    fmt3(d.into(), ARCSEC)
+                );
+                for k in 0..3 {
+                    let combined = sr[k].hypot(two_step.sigma_rotation[k]);
+                    assert!(
+                        d[k].abs() < 3.0 * combined,
+                        "seed {seed}: two-step axis {k}: {} vs σ {combined}",
+                        d[k]
+                    );
+                }
+            }
             for k in 0..3 {
                 assert!(rot[k].abs() < 3.5 * sr[k], "{label} seed {seed}: angle {k}");
                 assert!(
@@ -120,4 +162,38 @@ fn calibration_flight_separates_the_time_offset_from_the_offset() {
             );
         }
     }
+}
+
+/// The two-step boresight from a classical AT of the mission (all ties, 8 GCPs) and the
+/// GPS/INS attitudes at the exposures; with its errors against the truth (angles about the
+/// camera axes, rad; offset, m).
+fn two_step_from_classical_at(
+    m: &AimsMission,
+    options: &Options,
+) -> (
+    orient_calib::boresight::TwoStepBoresight,
+    ([f64; 3], [f64; 3]),
+) {
+    let (mut at, _) = classical_at_network(m, 8, &IsoSetup::default());
+    let r = at.adjust(options).expect("classical AT");
+    assert!(r.summary.termination.is_converged());
+    let epochs: Vec<BoresightEpoch> = at
+        .images
+        .iter()
+        .zip(&m.images)
+        .map(|(im, truth)| BoresightEpoch {
+            rot_map_from_cam: im
+                .rot_cam_from_map
+                .to_rotation_matrix()
+                .matrix()
+                .transpose(),
+            centre_in_map: im.centre_in_map,
+            rot_map_from_body: truth.nav_in_map.rot_map_from_body,
+            pos_ins_in_map: Point3::from(truth.nav_in_map.pos_in_map),
+        })
+        .collect();
+    let b = two_step_boresight(&epochs).expect("two-step boresight");
+    let rot_err = log_so3(&(m.rot_body_from_cam.transpose() * b.rot_body_from_cam));
+    let off_err = b.offset_in_body - m.boresight_offset_in_body;
+    (b, (rot_err.into(), off_err.into()))
 }
