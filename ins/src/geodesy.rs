@@ -252,6 +252,12 @@ impl LocalFrame {
         self.rot_ecef_from_enu
     }
 
+    /// The rotation from the local NED frame at `position` to this frame's ENU, through ECEF:
+    /// it holds the convergence of the verticals between `position` and the origin.
+    pub fn rot_enu_from_ned_at(&self, position: &Geodetic) -> Matrix3<f64> {
+        self.rot_ecef_from_enu.transpose() * rot_ecef_from_ned(position.lat, position.lon)
+    }
+
     pub fn ecef_to_enu(&self, p: &Point3<f64>) -> Point3<f64> {
         Point3::from(self.rot_ecef_from_enu.transpose() * (p - self.origin_ecef))
     }
@@ -276,6 +282,21 @@ impl LocalFrame {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn ned_at_a_point_to_the_enu_of_a_frame_holds_the_convergence_of_the_verticals() {
+        let origin = Geodetic::from_degrees(40.0, -83.0, 0.0);
+        let frame = LocalFrame::new(Ellipsoid::WGS84, origin);
+        let at_origin = frame.rot_enu_from_ned_at(&origin);
+        assert!((at_origin - rot_ned_from_enu().transpose()).amax() < 1e-15);
+        // 10 km north: the local vertical is tilted by ≈ 10 km / R about east.
+        let north = Geodetic::from_degrees(40.0 + 10_000.0 / 111_035.0, -83.0, 0.0);
+        let r = frame.rot_enu_from_ned_at(&north) * rot_ned_from_enu();
+        let tilt = crate::rotation::log_so3(&r);
+        assert!((tilt.x.abs() - 10_000.0 / 6.37e6).abs() < 2e-5, "{tilt}");
+        assert!(tilt.y.abs() < 1e-9 && tilt.z.abs() < 1e-9, "{tilt}");
+    }
+
     use super::*;
 
     const WGS84: Ellipsoid = Ellipsoid::WGS84;

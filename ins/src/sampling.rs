@@ -11,9 +11,9 @@
 //!
 //! Times outside the samples and gaps longer than [`Trajectory::max_gap`] are errors.
 
-use nalgebra::{Matrix6, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 
-use crate::geodesy::{Ellipsoid, Geodetic};
+use crate::geodesy::{Ellipsoid, Geodetic, LocalFrame};
 use crate::rotation::{right_jacobian_inv_so3, right_jacobian_so3};
 
 /// One sample of a navigation solution.
@@ -30,6 +30,51 @@ pub struct NavSample {
     /// Covariance of (north, east, down position in m; attitude error about the NED axes in
     /// rad), when known.
     pub covariance: Option<Matrix6<f64>>,
+}
+
+/// A [`NavSample`] in a local ENU frame ([`LocalFrame`]), as a photogrammetric adjustment in
+/// that map frame uses it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalNavSample {
+    /// GPS time (s).
+    pub time: f64,
+    /// INS (body origin) position in the frame (m).
+    pub pos_in_map: Vector3<f64>,
+    pub rot_map_from_body: Matrix3<f64>,
+    pub vel_in_map: Vector3<f64>,
+    /// `ω_mb^b`: the body's rate relative to the Earth-fixed frame, `ω_nb^b + C_n^b ω_en^n`.
+    pub rate_in_body: Vector3<f64>,
+    /// Covariance of (position E, N, U in m; attitude error about the body axes in rad,
+    /// `R_mb,true ≈ R_mb · Exp(δθ)`): the sample's (position NED, attitude NED) covariance
+    /// rotated by `blockdiag(R_map←nav, C_n^b)`.
+    pub covariance: Option<Matrix6<f64>>,
+}
+
+impl NavSample {
+    /// This sample in the ENU frame `frame`: `R_mn` through ECEF (the convergence of the
+    /// verticals), `R_mb = R_mn C_b^n`, `v_m = R_mn v_n`, the rate relative to the Earth.
+    pub fn in_local_frame(&self, frame: &LocalFrame) -> LocalNavSample {
+        let e = &frame.ellipsoid;
+        let r_mn = frame.rot_enu_from_ned_at(&self.position);
+        let c_bn = *self.rot_nav_from_body.to_rotation_matrix().matrix();
+        let transport =
+            e.transport_rate_in_ned(self.position.lat, self.position.height, &self.vel_in_ned);
+        let covariance = self.covariance.map(|p| {
+            let mut t = Matrix6::zeros();
+            t.fixed_view_mut::<3, 3>(0, 0).copy_from(&r_mn);
+            t.fixed_view_mut::<3, 3>(3, 3).copy_from(&c_bn.transpose());
+            let c = t * p * t.transpose();
+            (c + c.transpose()) * 0.5
+        });
+        LocalNavSample {
+            time: self.time,
+            pos_in_map: frame.geodetic_to_enu(&self.position).coords,
+            rot_map_from_body: r_mn * c_bn,
+            vel_in_map: r_mn * self.vel_in_ned,
+            rate_in_body: self.rate_in_body + c_bn.transpose() * transport,
+            covariance,
+        }
+    }
 }
 
 /// Why a trajectory cannot be sampled at a time.

@@ -101,9 +101,7 @@ use orient_ins::sensors::{
 };
 use orient_ins::smoother::smooth;
 use orient_ins::trajectory::{simulate_consistent, Plan, Segment};
-use orient_ins::{
-    exp_so3, rot_ecef_from_ned, Ellipsoid, Geodetic, LocalFrame, NavSample, Trajectory,
-};
+use orient_ins::{exp_so3, Ellipsoid, Geodetic, LocalFrame, NavSample, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -280,10 +278,9 @@ pub fn nominal_rot_body_from_cam() -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
 }
 
-/// `rot_map_from_nav` at `position`: NED at the vehicle → ENU of `frame` through ECEF (holds
-/// the convergence of the verticals).
+/// `rot_map_from_nav` at `position` ([`LocalFrame::rot_enu_from_ned_at`]).
 pub fn rot_map_from_nav(frame: &LocalFrame, position: &Geodetic) -> Matrix3<f64> {
-    frame.rot_ecef_from_enu().transpose() * rot_ecef_from_ned(position.lat, position.lon)
+    frame.rot_enu_from_ned_at(position)
 }
 
 impl AimsSpec {
@@ -531,49 +528,13 @@ pub struct AimsStrip {
     pub base_m: f64,
 }
 
-/// A navigation sample in the map frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MapNavSample {
-    /// GPS time (s).
-    pub time: f64,
-    /// INS (body origin) position in map (m).
-    pub pos_in_map: Vector3<f64>,
-    pub rot_map_from_body: Matrix3<f64>,
-    pub vel_in_map: Vector3<f64>,
-    /// `ω_mb^b`: angular rate of the body relative to the (Earth-fixed) map frame (rad/s),
-    /// `ω_nb^b + C_n^b ω_en^n`.
-    pub rate_in_body: Vector3<f64>,
-    /// Covariance of (position in map E, N, U in m; attitude error about the body axes in rad,
-    /// `R_map←body,true ≈ R_map←body · Exp(δθ)`), when known: the NavSample's (position NED,
-    /// attitude NED) covariance rotated by `blockdiag(R_map←nav, C_n^b)`.
-    pub covariance: Option<Matrix6<f64>>,
-}
+/// The navigation sample in the map frame (defined in `orient_ins`).
+pub type MapNavSample = orient_ins::sampling::LocalNavSample;
 
-/// `sample` (geodetic / NED, as the INS gives it) in the map frame of `frame`.
+/// `sample` (geodetic / NED, as the INS gives it) in the map frame of `frame`
+/// ([`NavSample::in_local_frame`]).
 pub fn nav_sample_in_map(frame: &LocalFrame, sample: &NavSample) -> MapNavSample {
-    let e = &frame.ellipsoid;
-    let r_mn = rot_map_from_nav(frame, &sample.position);
-    let c_bn = *sample.rot_nav_from_body.to_rotation_matrix().matrix();
-    let transport = e.transport_rate_in_ned(
-        sample.position.lat,
-        sample.position.height,
-        &sample.vel_in_ned,
-    );
-    let covariance = sample.covariance.map(|p| {
-        let mut t = Matrix6::zeros();
-        t.fixed_view_mut::<3, 3>(0, 0).copy_from(&r_mn);
-        t.fixed_view_mut::<3, 3>(3, 3).copy_from(&c_bn.transpose());
-        let c = t * p * t.transpose();
-        (c + c.transpose()) * 0.5
-    });
-    MapNavSample {
-        time: sample.time,
-        pos_in_map: frame.geodetic_to_enu(&sample.position).coords,
-        rot_map_from_body: r_mn * c_bn,
-        vel_in_map: r_mn * sample.vel_in_ned,
-        rate_in_body: sample.rate_in_body + c_bn.transpose() * transport,
-        covariance,
-    }
+    sample.in_local_frame(frame)
 }
 
 /// One image: when, on which strip, its true exterior orientation and what the navigation
