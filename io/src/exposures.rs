@@ -44,6 +44,31 @@ fn fields(line: &str) -> Vec<&str> {
         .collect()
 }
 
+/// The data lines of `text` (number, fields), comments and blank lines skipped.
+fn data_lines(text: &str) -> impl Iterator<Item = (usize, Vec<&str>)> {
+    numbered_lines(text)
+        .filter(|(_, content)| !is_blank_or_comment(content))
+        .map(|(line, content)| (line, fields(content)))
+}
+
+/// Image names seen so far, with their lines: a second one is an error naming both lines.
+#[derive(Default)]
+struct ImageNames(BTreeMap<String, usize>);
+
+impl ImageNames {
+    fn insert(&mut self, file: &str, line: usize, image: &str) -> Result<(), IoError> {
+        match self.0.insert(image.to_string(), line) {
+            Some(first) => Err(parse_error(
+                file,
+                line,
+                "image",
+                format!("image `{image}` listed twice (first on line {first})"),
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Reads an exposure list (see the module doc).
 pub fn read_exposures(path: &Path) -> Result<Vec<Exposure>, IoError> {
     parse_exposures(&read_text(path)?, &path.display().to_string())
@@ -52,12 +77,8 @@ pub fn read_exposures(path: &Path) -> Result<Vec<Exposure>, IoError> {
 /// Parses an exposure list; `file` names it in errors.
 pub fn parse_exposures(text: &str, file: &str) -> Result<Vec<Exposure>, IoError> {
     let mut out = Vec::new();
-    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
-    for (line, content) in numbered_lines(text) {
-        if is_blank_or_comment(content) {
-            continue;
-        }
-        let f = fields(content);
+    let mut seen = ImageNames::default();
+    for (line, f) in data_lines(text) {
         if f.len() < 2 {
             return Err(parse_error(
                 file,
@@ -67,14 +88,7 @@ pub fn parse_exposures(text: &str, file: &str) -> Result<Vec<Exposure>, IoError>
             ));
         }
         let time = number(file, line, "time", f[1])?;
-        if let Some(first) = seen.insert(f[0].to_string(), line) {
-            return Err(parse_error(
-                file,
-                line,
-                "image",
-                format!("image `{}` listed twice (first on line {first})", f[0]),
-            ));
-        }
+        seen.insert(file, line, f[0])?;
         out.push(Exposure {
             image: f[0].to_string(),
             time,
@@ -211,14 +225,9 @@ pub fn parse_eop_csv(
     convention: AngleConvention,
 ) -> Result<Vec<EopRecord>, IoError> {
     let mut out = Vec::new();
-    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
-    for (line, content) in numbered_lines(text) {
-        if is_blank_or_comment(content) {
-            continue;
-        }
-        let f = fields(content);
-        if out.is_empty() && seen.is_empty() && f.len() > 1 && f[1].parse::<f64>().is_err() {
-            seen.insert(String::new(), line);
+    let mut seen = ImageNames::default();
+    for (k, (line, f)) in data_lines(text).enumerate() {
+        if k == 0 && f.len() > 1 && f[1].parse::<f64>().is_err() {
             continue;
         }
         if f.len() < EOP_COLUMNS.len() {
@@ -233,14 +242,7 @@ pub fn parse_eop_csv(
         for (k, value) in v.iter_mut().enumerate() {
             *value = number(file, line, EOP_COLUMNS[k + 1], f[k + 1])?;
         }
-        if let Some(first) = seen.insert(f[0].to_string(), line) {
-            return Err(parse_error(
-                file,
-                line,
-                "image",
-                format!("image `{}` listed twice (first on line {first})", f[0]),
-            ));
-        }
+        seen.insert(file, line, f[0])?;
         let [a, b, c] = [v[3], v[4], v[5]].map(f64::to_radians);
         let rotation = match convention {
             AngleConvention::OmegaPhiKappa => rot_from_omega_phi_kappa(a, b, c),
