@@ -117,7 +117,7 @@ pub struct IsoSetup {
     /// default false.
     pub estimate_strip_shifts: bool,
     /// A-priori σ of the offset per body axis (m) and of the time offset (s), a prior with the
-    /// initial value as mean ([`Boresight::sigma_offset_prior`]); default `None`.
+    /// initial value as mean ([`Boresight::offset_prior`]); default `None`.
     pub offset_prior_sigma: Option<[f64; 3]>,
     pub time_offset_prior_sigma: Option<f64>,
 }
@@ -201,9 +201,13 @@ impl IsoSetup {
             estimate_rotation: self.estimate_rotation,
             estimate_offset: self.estimate_offset,
             estimate_time_offset: self.estimate_time_offset,
-            sigma_rotation_prior: None,
-            sigma_offset_prior: self.offset_prior_sigma,
-            sigma_time_offset_prior: self.time_offset_prior_sigma,
+            rotation_prior: None,
+            offset_prior: self
+                .offset_prior_sigma
+                .map(|s| (self.initial_offset_in_body, s)),
+            time_offset_prior: self
+                .time_offset_prior_sigma
+                .map(|s| (self.initial_time_offset, s)),
             estimate_strip_shifts: self.estimate_strip_shifts,
         }
     }

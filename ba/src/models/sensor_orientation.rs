@@ -7,7 +7,7 @@
 //! rotation `δ` (3, rad, right perturbation `R_bc·Exp(δ)`, i.e. about the camera axes), offset
 //! (3, m, body axes), time offset (1, s).
 //!
-//! Optional additions: a-priori σ of the boresight parameters ([`Boresight::sigma_offset_prior`]
+//! Optional additions: a-priori σ of the boresight parameters ([`Boresight::offset_prior`]
 //! …, a surveyed lever arm with 1–2 cm is the realistic case), added as prior observations
 //! (mean = the boresight's value when the problem is built) to the network's prior group; and
 //! one GNSS/INS position shift per strip ([`Boresight::estimate_strip_shifts`], block 5 of
@@ -38,12 +38,13 @@ pub struct Boresight {
     pub estimate_rotation: bool,
     pub estimate_offset: bool,
     pub estimate_time_offset: bool,
-    /// A-priori σ of the rotation about the camera axes (rad), of the offset per body axis
-    /// (m) and of the time offset (s): when `Some` (and the block is estimated), a prior
-    /// observation with the value at build time as mean.
-    pub sigma_rotation_prior: Option<[f64; 3]>,
-    pub sigma_offset_prior: Option<[f64; 3]>,
-    pub sigma_time_offset_prior: Option<f64>,
+    /// Prior observations (mean, σ) of the rotation (σ about the camera axes, rad), of the
+    /// offset (σ per body axis, m) and of the time offset (s): added when `Some` and the block
+    /// is estimated. The means are kept apart from the values above, so re-adjusting a network
+    /// whose values were updated keeps the surveyed means.
+    pub rotation_prior: Option<(UnitQuaternion<f64>, [f64; 3])>,
+    pub offset_prior: Option<(Vector3<f64>, [f64; 3])>,
+    pub time_offset_prior: Option<(f64, f64)>,
     /// Estimate one GNSS/INS position shift (map axes, m) per strip
     /// ([`InsObservation::strip`]); observations without a strip get the fixed zero shift.
     pub estimate_strip_shifts: bool,
@@ -160,13 +161,13 @@ impl Boresight {
     /// The number of prior observation components [`Boresight::add_priors`] adds.
     pub fn num_prior_observations(&self) -> usize {
         let mut n = 0;
-        if self.estimate_rotation && self.sigma_rotation_prior.is_some() {
+        if self.estimate_rotation && self.rotation_prior.is_some() {
             n += 3;
         }
-        if self.estimate_offset && self.sigma_offset_prior.is_some() {
+        if self.estimate_offset && self.offset_prior.is_some() {
             n += 3;
         }
-        if self.estimate_time_offset && self.sigma_time_offset_prior.is_some() {
+        if self.estimate_time_offset && self.time_offset_prior.is_some() {
             n += 1;
         }
         n
@@ -198,31 +199,26 @@ impl Boresight {
             }
             w
         };
-        if let (true, Some(sig)) = (self.estimate_rotation, self.sigma_rotation_prior) {
+        if let (true, Some((mean, sig))) = (self.estimate_rotation, self.rotation_prior) {
             check("rotation", &sig)?;
             problem.add_residual_block(
-                ResidualBlock::new(
-                    RotationPrior {
-                        mean: self.rot_body_from_cam,
-                    },
-                    &[blocks.rotation],
-                )
-                .with_sqrt_information(diag(&sig))
-                .in_group(group),
-            )?;
-        }
-        if let (true, Some(sig)) = (self.estimate_offset, self.sigma_offset_prior) {
-            check("offset", &sig)?;
-            problem.add_residual_block(
-                ResidualBlock::new(Prior::new(self.offset_in_body.as_slice()), &[blocks.offset])
+                ResidualBlock::new(RotationPrior { mean }, &[blocks.rotation])
                     .with_sqrt_information(diag(&sig))
                     .in_group(group),
             )?;
         }
-        if let (true, Some(sig)) = (self.estimate_time_offset, self.sigma_time_offset_prior) {
+        if let (true, Some((mean, sig))) = (self.estimate_offset, self.offset_prior) {
+            check("offset", &sig)?;
+            problem.add_residual_block(
+                ResidualBlock::new(Prior::new(mean.as_slice()), &[blocks.offset])
+                    .with_sqrt_information(diag(&sig))
+                    .in_group(group),
+            )?;
+        }
+        if let (true, Some((mean, sig))) = (self.estimate_time_offset, self.time_offset_prior) {
             check("time offset", &[sig])?;
             problem.add_residual_block(
-                ResidualBlock::new(Prior::new(&[self.time_offset]), &[blocks.time_offset])
+                ResidualBlock::new(Prior::new(&[mean]), &[blocks.time_offset])
                     .with_sqrt_information(diag(&[sig]))
                     .in_group(group),
             )?;
@@ -477,9 +473,9 @@ mod tests {
             estimate_rotation: true,
             estimate_offset: false,
             estimate_time_offset: false,
-            sigma_rotation_prior: None,
-            sigma_offset_prior: None,
-            sigma_time_offset_prior: None,
+            rotation_prior: None,
+            offset_prior: None,
+            time_offset_prior: None,
             estimate_strip_shifts: false,
         };
         let mut net = Network {
@@ -704,9 +700,9 @@ mod tests {
         let mut with_prior = free.clone();
         {
             let bs = with_prior.boresight.as_mut().unwrap();
-            bs.sigma_offset_prior = Some([0.01; 3]);
+            bs.offset_prior = Some((bs.offset_in_body, [0.01; 3]));
             // The time offset is fixed: its prior is neither added nor counted.
-            bs.sigma_time_offset_prior = Some(1e-4);
+            bs.time_offset_prior = Some((bs.time_offset, 1e-4));
         }
         let start = free.clone();
         let r_free = adjust(&mut free);
@@ -714,6 +710,13 @@ mod tests {
         assert_eq!(r_prior.num_observations, r_free.num_observations + 3);
         assert_eq!(r_prior.redundancy, r_free.redundancy + 3);
         assert_eq!(r_prior.num_unknowns, r_free.num_unknowns);
+        // Adjusting the adjusted network again keeps the prior's mean: the same estimate.
+        let again = adjust(&mut with_prior.clone());
+        let (o1, o2) = (
+            r_prior.boresight.as_ref().unwrap().boresight.offset_in_body,
+            again.boresight.as_ref().unwrap().boresight.offset_in_body,
+        );
+        assert!((o1 - o2).amax() < 1e-9, "{o1} vs {o2}");
         let (ef, ep) = (r_free.boresight.unwrap(), r_prior.boresight.unwrap());
         let (sf, sp) = (ef.sigma_offset.unwrap(), ep.sigma_offset.unwrap());
         for a in 0..3 {
@@ -738,8 +741,8 @@ mod tests {
         assert!(both.clone().adjust(&Options::default()).is_err());
         {
             let bs = both.boresight.as_mut().unwrap();
-            bs.sigma_offset_prior = Some([0.01; 3]);
-            bs.sigma_time_offset_prior = Some(1e-3);
+            bs.offset_prior = Some((bs.offset_in_body, [0.01; 3]));
+            bs.time_offset_prior = Some((bs.time_offset, 1e-3));
         }
         let r_both = adjust(&mut both);
         assert_eq!(r_both.num_observations, r_free.num_observations + 4);
@@ -751,7 +754,10 @@ mod tests {
         // A tight rotation prior holds the rotation at its initial (nominal) value, so the
         // error is the misalignment; without it the misalignment is recovered.
         let mut held = b.start.clone();
-        held.boresight.as_mut().unwrap().sigma_rotation_prior = Some([1e-8; 3]);
+        {
+            let bs = held.boresight.as_mut().unwrap();
+            bs.rotation_prior = Some((bs.rot_body_from_cam, [1e-8; 3]));
+        }
         let mut loose = b.start.clone();
         let r_held = adjust(&mut held);
         let r_loose = adjust(&mut loose);
@@ -763,7 +769,10 @@ mod tests {
         assert!(e.norm() < 3.0 / ARCSEC, "{e}");
         // A prior on a fixed block is not added (nor counted); an invalid σ is an error.
         let mut fixed = b.start.clone();
-        fixed.boresight.as_mut().unwrap().sigma_offset_prior = Some([0.01; 3]);
+        {
+            let bs = fixed.boresight.as_mut().unwrap();
+            bs.offset_prior = Some((bs.offset_in_body, [0.01; 3]));
+        }
         assert_eq!(
             adjust(&mut fixed).num_observations,
             r_loose.num_observations
@@ -772,7 +781,7 @@ mod tests {
         {
             let bs = bad.boresight.as_mut().unwrap();
             bs.estimate_offset = true;
-            bs.sigma_offset_prior = Some([0.01, 0.0, 0.01]);
+            bs.offset_prior = Some((bs.offset_in_body, [0.01, 0.0, 0.01]));
         }
         let Err(err) = bad.build() else {
             panic!("an invalid prior σ builds");
