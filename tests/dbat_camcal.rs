@@ -5,17 +5,9 @@ mod common;
 
 use orient_ba::models::camera::io;
 use orient_ba::models::network::AdjustmentResult;
-use orient_ba::Options;
 use orient_calib::{bootstrap, NetworkOptions};
 
-fn options() -> Options {
-    Options {
-        max_num_iterations: 100,
-        function_tolerance: 1e-12,
-        parameter_tolerance: 1e-12,
-        ..Options::default()
-    }
-}
+use common::tight_options as options;
 
 fn calibrate(b1_free: bool) -> Option<(orient_ba::models::network::Network, AdjustmentResult)> {
     let path = common::shared_data("dbat/script/camcaldemo/camcaldemo.xml")?;

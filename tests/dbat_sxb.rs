@@ -23,7 +23,6 @@ mod common;
 
 use orient_ba::models::camera::io;
 use orient_ba::models::network::{AdjustmentResult, Network, PointKind};
-use orient_ba::Options;
 use orient_calib::{
     bootstrap, evaluate_check_points, CalibError, CheckPointOptions, CheckPointSummary,
     NetworkOptions,
@@ -33,14 +32,7 @@ use orient_io::dbat_network::DbatNetwork;
 /// Allowed difference beyond the rounding of a report figure (map units / degrees).
 const MARGIN: f64 = 2e-5;
 
-fn options() -> Options {
-    Options {
-        max_num_iterations: 100,
-        function_tolerance: 1e-12,
-        parameter_tolerance: 1e-12,
-        ..Options::default()
-    }
-}
+use common::tight_options as options;
 
 fn load() -> Option<DbatNetwork> {
     let path = common::shared_data("dbat/script/sxb/sxb.xml")?;

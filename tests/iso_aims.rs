@@ -43,12 +43,13 @@
 //!   its c is then weak too (σ ~1 mm with 8 GCPs over 20 m relief) and its height RMS
 //!   0.14–0.23 m. The same AT with the IO known is printed beside it for context.
 
+mod common;
+
 use std::time::Instant;
 
 use nalgebra::Vector3;
 use orient_ba::models::camera::io;
 use orient_ba::models::network::{AdjustmentResult, Network};
-use orient_ba::Options;
 use orient_calib::CheckPointSummary;
 use orient_testranges::aims::{nominal_rot_body_from_cam, simulate, AimsMission, AimsSpec};
 use orient_testranges::aims_network::{
@@ -63,14 +64,7 @@ const MAX_ANGLE_ARCSEC: f64 = 3.0;
 const MAX_OFFSET_CM: f64 = 1.0;
 const MAX_TIME_OFFSET_MS: f64 = 0.2;
 
-fn options() -> Options {
-    Options {
-        max_num_iterations: 100,
-        function_tolerance: 1e-12,
-        parameter_tolerance: 1e-12,
-        ..Options::default()
-    }
-}
+use common::tight_options as options;
 
 /// Adjusts and checks convergence; returns the result and the wall time (s).
 fn adjust(name: &str, net: &mut Network) -> (AdjustmentResult, f64) {

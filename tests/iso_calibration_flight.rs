@@ -23,6 +23,8 @@
 //! heights). Reaching 3″ / 1 cm / 0.2 ms needs more than this flight: more strips and images
 //! (σ scales with 1/√n), a third speed or height, or a surveyed offset.
 
+mod common;
+
 use nalgebra::Point3;
 use orient_ba::Options;
 use orient_calib::boresight::{two_step_boresight, BoresightEpoch};
@@ -63,12 +65,7 @@ fn calibration_flight_separates_the_time_offset_from_the_offset() {
             },
         ),
     ];
-    let options = Options {
-        max_num_iterations: 100,
-        function_tolerance: 1e-12,
-        parameter_tolerance: 1e-12,
-        ..Options::default()
-    };
+    let options = common::tight_options();
     for seed in [31u64, 32] {
         let m = simulate(&spec, seed);
         let (two_step, two_step_err) = two_step_from_classical_at(&m, &options);

@@ -121,9 +121,32 @@ pub struct ForwardEpoch {
     pub transition: DMatrix<f64>,
 }
 
-/// The fixed-interval Rauch–Tung–Striebel smoother over a forward pass:
-/// `G_k = P_k⁺ Φ_{k+1}ᵀ (P_{k+1}⁻)⁻¹`, `x_k^s = x_k⁺ + G_k (x_{k+1}^s − x_{k+1}⁻)`,
-/// `P_k^s = P_k⁺ + G_k (P_{k+1}^s − P_{k+1}⁻) G_kᵀ`. Returns the smoothed states, first to last.
+/// One backward step of the Rauch–Tung–Striebel smoother from epoch `k+1` to `k`:
+/// `G = P_k⁺ Φ_{k+1}ᵀ (P_{k+1}⁻)⁻¹` (solved with the Cholesky factor of `P⁻`, no inverse), and
+/// returns `(G d, P_k⁺ + G (P_{k+1}^s − P_{k+1}⁻) Gᵀ)` for `d = x_{k+1}^s − x_{k+1}⁻`. The one
+/// implementation of the recursion, for [`rts_smooth`] and the closed-loop
+/// [`crate::smoother`].
+pub fn rts_step(
+    updated_p: &DMatrix<f64>,
+    next_predicted_p: &DMatrix<f64>,
+    next_transition: &DMatrix<f64>,
+    next_difference: &DVector<f64>,
+    next_smoothed_p: &DMatrix<f64>,
+) -> Result<(DVector<f64>, DMatrix<f64>), KalmanError> {
+    // P⁻ Gᵀ = Φ P⁺ (P⁻, P⁺ symmetric).
+    let chol = next_predicted_p
+        .clone()
+        .cholesky()
+        .ok_or(KalmanError::SingularInnovation)?;
+    let gain = chol.solve(&(next_transition * updated_p)).transpose();
+    let mut p = updated_p + &gain * (next_smoothed_p - next_predicted_p) * gain.transpose();
+    p = (&p + p.transpose()) * 0.5;
+    Ok((&gain * next_difference, p))
+}
+
+/// The fixed-interval Rauch–Tung–Striebel smoother over an open-loop forward pass:
+/// `x_k^s = x_k⁺ + G_k (x_{k+1}^s − x_{k+1}⁻)` with [`rts_step`]. Returns the smoothed states,
+/// first to last.
 pub fn rts_smooth(forward: &[ForwardEpoch]) -> Result<Vec<KalmanFilter>, KalmanError> {
     let Some(last) = forward.last() else {
         return Ok(Vec::new());
@@ -132,18 +155,17 @@ pub fn rts_smooth(forward: &[ForwardEpoch]) -> Result<Vec<KalmanFilter>, KalmanE
     for k in (0..forward.len() - 1).rev() {
         let (cur, next) = (&forward[k], &forward[k + 1]);
         let next_s = smoothed.last().expect("non-empty");
-        let p_pred_inv = next
-            .predicted
-            .p
-            .clone()
-            .cholesky()
-            .ok_or(KalmanError::SingularInnovation)?
-            .inverse();
-        let gain = &cur.updated.p * next.transition.transpose() * p_pred_inv;
-        let x = &cur.updated.x + &gain * (&next_s.x - &next.predicted.x);
-        let mut p = &cur.updated.p + &gain * (&next_s.p - &next.predicted.p) * gain.transpose();
-        p = (&p + p.transpose()) * 0.5;
-        smoothed.push(KalmanFilter { x, p });
+        let (dx, p) = rts_step(
+            &cur.updated.p,
+            &next.predicted.p,
+            &next.transition,
+            &(&next_s.x - &next.predicted.x),
+            &next_s.p,
+        )?;
+        smoothed.push(KalmanFilter {
+            x: &cur.updated.x + dx,
+            p,
+        });
     }
     smoothed.reverse();
     Ok(smoothed)

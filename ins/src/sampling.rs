@@ -45,9 +45,26 @@ pub struct LocalNavSample {
     /// `ω_mb^b`: the body's rate relative to the Earth-fixed frame, `ω_nb^b + C_n^b ω_en^n`.
     pub rate_in_body: Vector3<f64>,
     /// Covariance of (position E, N, U in m; attitude error about the body axes in rad,
-    /// `R_mb,true ≈ R_mb · Exp(δθ)`): the sample's (position NED, attitude NED) covariance
-    /// rotated by `blockdiag(R_map←nav, C_n^b)`.
+    /// `R_mb,true ≈ R_mb · Exp(δθ)`): [`nav_covariance_in_map`] of the sample's.
     pub covariance: Option<Matrix6<f64>>,
+}
+
+/// A navigation covariance — position error (N, E, D, m) then attitude error about the N, E, D
+/// axes (rad, `R_nb,true = Exp(ε_n)·R_nb`) — in a map frame: `T Σ Tᵀ` with
+/// `T = diag(R_mn, R_bn)`, `R_bn = R_mbᵀ·R_mn`, i.e. position in map axes and the attitude
+/// error about the body axes (`Exp(ε_n) R_nb = R_nb Exp(R_bn ε_n)`), cross block included —
+/// the order and frames of `orient_ba`'s `InsPose` residual. Symmetrised.
+pub fn nav_covariance_in_map(
+    cov_ned6: &Matrix6<f64>,
+    rot_map_from_nav: &Matrix3<f64>,
+    rot_map_from_body: &Matrix3<f64>,
+) -> Matrix6<f64> {
+    let mut t = Matrix6::zeros();
+    t.fixed_view_mut::<3, 3>(0, 0).copy_from(rot_map_from_nav);
+    t.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(rot_map_from_body.transpose() * rot_map_from_nav));
+    let c = t * cov_ned6 * t.transpose();
+    (c + c.transpose()) * 0.5
 }
 
 impl NavSample {
@@ -59,17 +76,14 @@ impl NavSample {
         let c_bn = *self.rot_nav_from_body.to_rotation_matrix().matrix();
         let transport =
             e.transport_rate_in_ned(self.position.lat, self.position.height, &self.vel_in_ned);
-        let covariance = self.covariance.map(|p| {
-            let mut t = Matrix6::zeros();
-            t.fixed_view_mut::<3, 3>(0, 0).copy_from(&r_mn);
-            t.fixed_view_mut::<3, 3>(3, 3).copy_from(&c_bn.transpose());
-            let c = t * p * t.transpose();
-            (c + c.transpose()) * 0.5
-        });
+        let rot_map_from_body = r_mn * c_bn;
+        let covariance = self
+            .covariance
+            .map(|p| nav_covariance_in_map(&p, &r_mn, &rot_map_from_body));
         LocalNavSample {
             time: self.time,
             pos_in_map: frame.geodetic_to_enu(&self.position).coords,
-            rot_map_from_body: r_mn * c_bn,
+            rot_map_from_body,
             vel_in_map: r_mn * self.vel_in_ned,
             rate_in_body: self.rate_in_body + c_bn.transpose() * transport,
             covariance,

@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::geodesy::Ellipsoid;
 use crate::integration::{correct_navigation, ForwardPass, KeptEpoch};
-use crate::kalman::KalmanError;
+use crate::kalman::{rts_step, KalmanError};
 use crate::mechanization::NavState;
 
 /// Navigation error (9: δr NED m, δv NED m/s, φ NED rad) and its σ at one side of a kept epoch.
@@ -137,17 +137,14 @@ pub fn smooth(pass: &ForwardPass) -> Result<Solution, KalmanError> {
     sigmas.push(s);
     for k in (0..kept.len() - 1).rev() {
         let (cur, next) = (&kept[k], &kept[k + 1]);
-        // G = P⁺ Φᵀ (P⁻)⁻¹ as the solution of P⁻ Gᵀ = Φ P⁺ (P⁻, P⁺ symmetric).
-        let chol = next
-            .predicted
-            .clone()
-            .cholesky()
-            .ok_or(KalmanError::SingularInnovation)?;
-        let gain = chol.solve(&(&next.transition * &cur.updated)).transpose();
-        let x_next = before(&x_s, &next.correction);
-        x_s = &gain * x_next;
-        p_s = &cur.updated + &gain * (&p_s - &next.predicted) * gain.transpose();
-        p_s = (&p_s + p_s.transpose()) * 0.5;
+        // The forward error after feedback is zero: d = δx^s_{k+1} + c_{k+1}, δx^s_k = G d.
+        (x_s, p_s) = rts_step(
+            &cur.updated,
+            &next.predicted,
+            &next.transition,
+            &before(&x_s, &next.correction),
+            &p_s,
+        )?;
         let (c, s) = record(cur, &x_s, &p_s);
         corrections.push(c);
         sigmas.push(s);

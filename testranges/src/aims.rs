@@ -16,7 +16,7 @@
 //!   up), so at 1 km from the origin it sits ~8 cm above the ellipsoidal height of the same value.
 //! * `nav`: NED at the vehicle (what the INS gives); `rot_map_from_nav` at a position is
 //!   `R_enu0←ecef · R_ecef←ned(φ, λ)` — it holds the convergence of the verticals between the
-//!   vehicle and the origin ([`rot_map_from_nav`]).
+//!   vehicle and the origin ([`LocalFrame::rot_enu_from_ned_at`]).
 //! * `body`: the IMU, x forward, y right, z down. `cam`: x right, y up in the image, z towards
 //!   the viewer (the camera looks along −z).
 //! * Nominal mounting ([`nominal_rot_body_from_cam`]): the standard nadir mounting of aerial
@@ -278,11 +278,6 @@ pub fn nominal_rot_body_from_cam() -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
 }
 
-/// `rot_map_from_nav` at `position` ([`LocalFrame::rot_enu_from_ned_at`]).
-pub fn rot_map_from_nav(frame: &LocalFrame, position: &Geodetic) -> Matrix3<f64> {
-    frame.rot_enu_from_ned_at(position)
-}
-
 impl AimsSpec {
     /// An in-flight boresight / time-offset calibration flight (a practitioner's calibration
     /// pattern over a small, well-textured field, shortened to keep the simulation cheap):
@@ -530,12 +525,6 @@ pub struct AimsStrip {
 
 /// The navigation sample in the map frame (defined in `orient_ins`).
 pub type MapNavSample = orient_ins::sampling::LocalNavSample;
-
-/// `sample` (geodetic / NED, as the INS gives it) in the map frame of `frame`
-/// ([`NavSample::in_local_frame`]).
-pub fn nav_sample_in_map(frame: &LocalFrame, sample: &NavSample) -> MapNavSample {
-    sample.in_local_frame(frame)
-}
 
 /// One image: when, on which strip, its true exterior orientation and what the navigation
 /// gives for it.
@@ -1234,7 +1223,7 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
         .collect();
     for fix in &mut gnss {
         let shift = shift_at(&flight.straights, &shifts, fix.time);
-        let shift_ned = rot_map_from_nav(&frame, &fix.position).transpose() * shift;
+        let shift_ned = frame.rot_enu_from_ned_at(&fix.position).transpose() * shift;
         fix.position = fix
             .position
             .moved(&e.geodetic_rate(&fix.position, &shift_ned), 1.0);
@@ -1312,7 +1301,7 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
             let time_camera = t_first + j as f64 * d.interval;
             let time_ins = time_camera + spec.time_offset;
             let truth_ins = sample_states(&truth, None, time_ins);
-            let truth_ins_in_map = nav_sample_in_map(&frame, &truth_ins);
+            let truth_ins_in_map = truth_ins.in_local_frame(&frame);
             let r_mb = truth_ins_in_map.rot_map_from_body;
             let x0 = truth_ins_in_map.pos_in_map + r_mb * spec.boresight_offset_in_body;
             let nav = sample_states(&nav_states, Some(&nav_sigma), time_camera);
@@ -1325,7 +1314,7 @@ pub fn simulate(spec: &AimsSpec, seed: u64) -> AimsMission {
                 projection_centre_in_map: x0,
                 truth_ins,
                 truth_ins_in_map,
-                nav_in_map: nav_sample_in_map(&frame, &nav),
+                nav_in_map: nav.in_local_frame(&frame),
                 nav,
             });
         }
@@ -1568,10 +1557,10 @@ mod tests {
             rate_in_body: Vector3::zeros(),
             covariance: Some(cov),
         };
-        let m = nav_sample_in_map(&frame, &s);
+        let m = s.in_local_frame(&frame);
         assert!((m.pos_in_map - Vector3::new(1500.0, -800.0, 300.0)).norm() < 1e-6);
         // Away from the origin the verticals converge: R_map←nav is not the plain S of eq. 10.
-        let r_mn = rot_map_from_nav(&frame, &pos);
+        let r_mn = frame.rot_enu_from_ned_at(&pos);
         let plain = orient_ins::rot_ned_from_enu();
         let tilt = log_angle(&(plain * r_mn));
         assert!(tilt > 1e-4 && tilt < 1e-3, "convergence {tilt}");

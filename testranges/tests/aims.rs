@@ -8,9 +8,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use orient_ba::models::camera::{Affinity, ImagePoint};
 use orient_ba::Residual;
-use orient_testranges::aims::{
-    nav_sample_in_map, simulate, AimsMission, AimsSpec, PointKind, StripKind,
-};
+use orient_testranges::aims::{simulate, AimsMission, AimsSpec, PointKind, StripKind};
 
 const ARCSEC: f64 = 206_264.806_247_096_36;
 const SEED: u64 = 20_010_461;
@@ -248,7 +246,7 @@ fn navigation_at_the_exposures_matches_the_truth() {
     for im in &m.images {
         let shift = m.strips[im.strip].gnss_shift_in_map;
         // The truth at the same (camera) time the navigation sample was taken.
-        let truth = nav_sample_in_map(&m.frame, &m.truth_at(im.time_camera));
+        let truth = m.truth_at(im.time_camera).in_local_frame(&m.frame);
         let nav = &im.nav_in_map;
         let dp = nav.pos_in_map - truth.pos_in_map - shift;
         let da =
@@ -325,17 +323,15 @@ fn gnss_fixes_carry_the_lever_arm_and_the_strip_shifts() {
         {
             let truth = &m.truth[(f.time * rate).round() as usize];
             assert!((truth.time - f.time).abs() < 1e-9);
-            let t = nav_sample_in_map(
-                &m.frame,
-                &orient_ins::NavSample {
-                    time: truth.time,
-                    position: truth.position,
-                    vel_in_ned: truth.vel_in_ned,
-                    rot_nav_from_body: truth.rot_nav_from_body,
-                    rate_in_body: Vector3::zeros(),
-                    covariance: None,
-                },
-            );
+            let t = orient_ins::NavSample {
+                time: truth.time,
+                position: truth.position,
+                vel_in_ned: truth.vel_in_ned,
+                rot_nav_from_body: truth.rot_nav_from_body,
+                rate_in_body: Vector3::zeros(),
+                covariance: None,
+            }
+            .in_local_frame(&m.frame);
             let antenna = t.pos_in_map + t.rot_map_from_body * m.lever_arm_in_body;
             sum += m.frame.geodetic_to_enu(&f.position).coords - antenna;
             n += 1.0;
@@ -532,7 +528,7 @@ fn calibration_flight_images_overlap_and_navigation() {
     let (mut pmax, mut amax) = (0.0f64, 0.0f64);
     for im in &m.images {
         let shift = m.strips[im.strip].gnss_shift_in_map;
-        let truth = nav_sample_in_map(&m.frame, &m.truth_at(im.time_camera));
+        let truth = m.truth_at(im.time_camera).in_local_frame(&m.frame);
         let nav = &im.nav_in_map;
         let dp = nav.pos_in_map - truth.pos_in_map - shift;
         let da =

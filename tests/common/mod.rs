@@ -32,3 +32,14 @@ pub fn scratch_dir(test: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("temporary directory");
     dir
 }
+
+/// Solver options for reproducing reference results: converged far below their printed
+/// digits (function and parameter tolerance 1e-12, at most 100 iterations).
+pub fn tight_options() -> orient_ba::Options {
+    orient_ba::Options {
+        max_num_iterations: 100,
+        function_tolerance: 1e-12,
+        parameter_tolerance: 1e-12,
+        ..orient_ba::Options::default()
+    }
+}

@@ -210,7 +210,7 @@ pub fn row_major<const D: usize>(m: &SMatrix<f64, D, D>) -> Vec<f64> {
 ///
 /// Weight it with [`InsPose::sqrt_information`] of the covariance in this order (position in
 /// map axes, attitude error about body axes), e.g. from the smoother's NED covariance through
-/// [`InsPose::covariance_in_residual_frame`].
+/// [`orient_ins::sampling::nav_covariance_in_map`] (the smoother's NED covariance in these frames; it neglects the attitude error's motion of `R_mb·offset_in_body`, sub-millimetre, and the turn of the attitude axes by `Exp(ω·dt)`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InsPose {
     pub pos_ins_in_map: Vector3<f64>,
@@ -238,31 +238,6 @@ impl InsPose {
     /// Fails when `Σ` is not finite, not symmetric or not positive definite.
     pub fn sqrt_information(cov6: &Matrix6<f64>) -> Result<Matrix6<f64>, BaError> {
         sqrt_information_of("INS pose", cov6)
-    }
-
-    /// The smoother's covariance `cov_ned6` — position error (N, E, D, m) then attitude error
-    /// about the N, E, D axes (rad, `R_nb,true = Exp(ε_n)·R_nb`) — expressed in the residual's
-    /// frames: `T Σ Tᵀ` with `T = diag(R_mn, R_bn)`, `R_bn = R_mbᵀ·R_mn`. So the position block
-    /// is `R_mn P R_mnᵀ`, the attitude block `R_bn P_att R_bnᵀ` (`Exp(ε_n) R_nb = R_nb
-    /// Exp(R_bn ε_n)`), and the cross block `R_mn P_pa R_bnᵀ`.
-    ///
-    /// `rot_map_from_nav` is `R_mn` at the vehicle (for an ENU map at the vehicle,
-    /// `rot_ned_from_enu()ᵀ`; otherwise including the meridian convergence / the tilt between
-    /// the local levels), `rot_map_from_body` the sample's `R_mb`.
-    ///
-    /// Neglected (documented first-order terms): the attitude error also moves
-    /// `R_mb·offset_in_body` (|offset|·σ_att, sub-millimetre for a metre-level offset and
-    /// arc-second attitude), and the rotation by `Exp(ω·dt)` of the attitude axes.
-    pub fn covariance_in_residual_frame(
-        cov_ned6: &Matrix6<f64>,
-        rot_map_from_nav: &Matrix3<f64>,
-        rot_map_from_body: &Matrix3<f64>,
-    ) -> Matrix6<f64> {
-        let rot_body_from_nav = rot_map_from_body.transpose() * rot_map_from_nav;
-        let mut t = Matrix6::zeros();
-        t.fixed_view_mut::<3, 3>(0, 0).copy_from(rot_map_from_nav);
-        t.fixed_view_mut::<3, 3>(3, 3).copy_from(&rot_body_from_nav);
-        t * cov_ned6 * t.transpose()
     }
 }
 
@@ -862,7 +837,7 @@ mod tests {
         });
         let cov_ned = a * a.transpose();
         let expected = jac * cov_ned * jac.transpose();
-        let got = InsPose::covariance_in_residual_frame(&cov_ned, &rot_map_from_nav, &rot_mb);
+        let got = orient_ins::sampling::nav_covariance_in_map(&cov_ned, &rot_map_from_nav, &rot_mb);
         assert!(
             (got - expected).amax() < 1e-4 * expected.amax(),
             "{got}\n{expected}"

@@ -52,7 +52,7 @@ pub struct Boresight {
 
 /// The GPS/INS exterior orientation of one image: the trajectory at the exposure's camera
 /// time and its 6 × 6 covariance in the residual's order (position in map axes, attitude about
-/// the body axes; see [`InsPose::covariance_in_residual_frame`]).
+/// the body axes; see [`orient_ins::sampling::nav_covariance_in_map`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InsObservation {
     pub image: usize,
