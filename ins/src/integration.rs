@@ -306,8 +306,16 @@ impl StepSums {
         self.duration += inc.dt;
         self.rot += rot * inc.dt;
         self.force_ned += rot * inc.dvel;
-        self.rot_diag_force += rot * Matrix3::from_diagonal(&inc.dvel);
-        self.rot_diag_rate += rot * Matrix3::from_diagonal(&inc.dtheta);
+        // C diag(v): the columns of C scaled (no 3 × 3 product in the 200 Hz loop).
+        for k in 0..3 {
+            let column = rot.column(k);
+            self.rot_diag_force
+                .column_mut(k)
+                .axpy(inc.dvel[k], &column, 1.0);
+            self.rot_diag_rate
+                .column_mut(k)
+                .axpy(inc.dtheta[k], &column, 1.0);
+        }
     }
 }
 

@@ -30,6 +30,7 @@
 
 use std::path::Path;
 
+use crate::text::read_bytes;
 use crate::IoError;
 
 /// One SBET record, values as in the file (SI units, radians).
@@ -248,25 +249,6 @@ fn encode<const N: usize>(
         }
     }
     Ok(bytes)
-}
-
-fn read_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
-    std::fs::read(path).map_err(|source| {
-        if matches!(
-            source.kind(),
-            std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied
-        ) {
-            IoError::Open {
-                path: path.to_path_buf(),
-                source,
-            }
-        } else {
-            IoError::Read {
-                path: path.to_path_buf(),
-                source,
-            }
-        }
-    })
 }
 
 /// Reads an SBET file.

@@ -10,21 +10,7 @@ use crate::IoError;
 /// Latin-1 label or image path does not make a whole table unreadable; a leading byte-order
 /// mark is dropped.
 pub(crate) fn read_text(path: &Path) -> Result<String, IoError> {
-    let bytes = std::fs::read(path).map_err(|source| {
-        if source.kind() == std::io::ErrorKind::NotFound
-            || source.kind() == std::io::ErrorKind::PermissionDenied
-        {
-            IoError::Open {
-                path: path.to_path_buf(),
-                source,
-            }
-        } else {
-            IoError::Read {
-                path: path.to_path_buf(),
-                source,
-            }
-        }
-    })?;
+    let bytes = read_bytes(path)?;
     let text = match String::from_utf8(bytes) {
         Ok(text) => text,
         Err(e) => String::from_utf8_lossy(e.as_bytes()).into_owned(),
@@ -196,6 +182,27 @@ pub(crate) fn unsigned(file: &str, line: usize, field: &str, token: &str) -> Res
             format!("expected a non-negative integer, found `{}`", show(t)),
         )),
     }
+}
+
+/// The bytes of a file; a missing or unreadable file is [`IoError::Open`], a failing read
+/// [`IoError::Read`].
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
+    std::fs::read(path).map_err(|source| {
+        if matches!(
+            source.kind(),
+            std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied
+        ) {
+            IoError::Open {
+                path: path.to_path_buf(),
+                source,
+            }
+        } else {
+            IoError::Read {
+                path: path.to_path_buf(),
+                source,
+            }
+        }
+    })
 }
 
 #[cfg(test)]
