@@ -15,6 +15,7 @@ mod adjust;
 mod calibrate;
 mod demo;
 mod georef;
+mod gnss_ins_args;
 mod ins;
 mod simulate;
 
@@ -56,45 +57,7 @@ enum Command {
     /// by direct georeferencing, the GPS/INS orientations weighted in the adjustment with the
     /// boresight, offset and time offset estimated) or a PhotoModeler text export (with
     /// `--control`; its orientation as initial values, camera fixed) — and print the report.
-    Adjust {
-        /// The project file: DBAT script `.xml`, or PhotoModeler export `.txt`.
-        project: PathBuf,
-        /// Control points for a PhotoModeler export (`id, x, y, z [, σ]`).
-        #[arg(long, value_name = "FILE")]
-        control: Option<PathBuf>,
-        /// Adjust check points as tie points and compare their estimates (DBAT's treatment);
-        /// by default they stay out of the adjustment and are intersected afterwards.
-        #[arg(long)]
-        check_points_in_adjustment: bool,
-        /// `control`: the control points define the datum; `free`: free network by inner
-        /// constraints on all object points (control coordinates as approximations only).
-        #[arg(long, default_value = "control", value_parser = ["control", "free"])]
-        datum: String,
-        /// Worker threads (0 = all cores).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Print one JSON object instead of the text report.
-        #[arg(long)]
-        json: bool,
-        /// Also write the text report to this file.
-        #[arg(long, value_name = "FILE")]
-        report: Option<PathBuf>,
-        /// Also write the JSON object to this file (e.g. for `orient georef --calibration`).
-        #[arg(long, value_name = "FILE")]
-        save_json: Option<PathBuf>,
-        /// Coordinate system of the project's control and check points: `enu` (the map frame:
-        /// local ENU at --origin / <meta><map_origin>), `geodetic` (lat°, lon°, ellipsoidal h m;
-        /// σ north, east, up in m), `ecef` (WGS84 X, Y, Z m) or `utm:ZONE[N|S]` (easting,
-        /// northing, ellipsoidal h m). Converted into the map frame; the adjusted points are
-        /// written back in it.
-        #[arg(long, value_name = "CRS", default_value = "enu")]
-        control_crs: String,
-        /// GNSS/INS input: integrated sensor orientation with the boresight calibration.
-        #[command(flatten)]
-        ins: adjust::gnss_ins::InsSourceArgs,
-        #[command(flatten)]
-        calibration: adjust::gnss_ins::CalibrationArgs,
-    },
+    Adjust(adjust::AdjustArgs),
     /// Process IMU + GNSS data with the GNSS/INS filter (and RTS smoother): a KF-GINS YAML
     /// configuration (initial state and σ, IMU noise, lever arm, time window; relative paths
     /// from the configuration's folder) → `navresult.nav` (KF-GINS navigation result),
@@ -172,43 +135,7 @@ enum Command {
     /// intersection for points seen in ≥ 2 images, monoplotting onto `--height` or `--dem`
     /// (ESRI ASCII grid) otherwise (or for every observation with `--monoplot`); ground
     /// coordinates with propagated σ, errors against σ for the check and control points.
-    Georef {
-        /// The project: DBAT script `.xml` (camera, images, image points, reference points).
-        project: PathBuf,
-        #[command(flatten)]
-        ins: adjust::gnss_ins::InsSourceArgs,
-        /// System calibration: the `--save-json` output of `orient adjust` with GNSS/INS
-        /// (boresight, offset, time offset with σ, adjusted camera); default: the nominal
-        /// mounting, zero offset and time offset, the project's camera.
-        #[arg(long, value_name = "FILE")]
-        calibration: Option<PathBuf>,
-        /// Monoplot onto the plane z = H (map frame, m).
-        #[arg(
-            long,
-            value_name = "H",
-            allow_hyphen_values = true,
-            conflicts_with = "dem"
-        )]
-        height: Option<f64>,
-        /// Monoplot onto this DEM (ESRI ASCII grid `.asc` in map x, y, z).
-        #[arg(long, value_name = "FILE")]
-        dem: Option<PathBuf>,
-        /// Monoplot every observation, also of points seen in several images.
-        #[arg(long)]
-        monoplot: bool,
-        /// σ of the height / DEM surface (m), propagated through the monoplotted rays.
-        #[arg(long, default_value_t = 0.0, value_name = "M")]
-        surface_sigma: f64,
-        /// Which points: `all`, `check`, `control` or `tie`.
-        #[arg(long, default_value = "all", value_parser = ["all", "check", "control", "tie"])]
-        points: String,
-        /// Write the table of ground points (CSV) to this file.
-        #[arg(long, value_name = "FILE")]
-        out: Option<PathBuf>,
-        /// Print one JSON object instead of the text summary.
-        #[arg(long)]
-        json: bool,
-    },
+    Georef(georef::GeorefArgs),
     /// Calibrate a camera from images of a target range: detect and identify the targets
     /// (coded ones by their code, plain ones by projection after a resection), self-calibrate
     /// (c, xp, yp, K1-K3, P1, P2; B1, B2 with --affinity), correct the perspective eccentricity,
@@ -307,34 +234,7 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
         }
-        Command::Adjust {
-            project,
-            control,
-            check_points_in_adjustment,
-            datum,
-            threads,
-            json,
-            report,
-            save_json,
-            control_crs,
-            ins,
-            calibration,
-        } => adjust::run(
-            &adjust::Request {
-                project: &project,
-                control: control.as_deref(),
-                check_points_in_adjustment,
-                free_network: datum == "free",
-                threads,
-                json,
-                report: report.as_deref(),
-                save_json: save_json.as_deref(),
-                ins: adjust::gnss_ins::request(&ins, &calibration)?,
-                control_crs: Some(&control_crs),
-                origin: ins.origin.as_deref(),
-            },
-            start,
-        )?,
+        Command::Adjust(args) => adjust::run(&args, start)?,
         Command::Ins {
             config,
             imu,
@@ -367,29 +267,7 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             gnss_outages,
         } => simulate::run(&out, &plan, minutes, &grade, rate, seed, &gnss_outages)?,
-        Command::Georef {
-            project,
-            ins,
-            calibration,
-            height,
-            dem,
-            monoplot,
-            surface_sigma,
-            points,
-            out,
-            json,
-        } => georef::run(&georef::Request {
-            project: &project,
-            ins: &ins,
-            calibration: calibration.as_deref(),
-            height,
-            dem: dem.as_deref(),
-            monoplot,
-            surface_sigma,
-            points: &points,
-            out: out.as_deref(),
-            json,
-        })?,
+        Command::Georef(args) => georef::run(&args)?,
         Command::Calibrate(args) => calibrate::run_args(&args, start)?,
         Command::Bal {
             file,

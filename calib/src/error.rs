@@ -157,4 +157,34 @@ pub enum CalibError {
         candidates: usize,
         rejected: usize,
     },
+    // Workflows (`crate::sensor_orientation`, `crate::project`): the stage that failed, with
+    // the cause as the error's source (printed as "stage: cause" by an error chain).
+    #[error("initial values")]
+    InitialValues(#[source] Box<CalibError>),
+    #[error("adjustment")]
+    Adjustment(#[source] orient_ba::BaError),
+    #[error("check points")]
+    CheckPoints(#[source] Box<CalibError>),
+    #[error("DG check points")]
+    DgCheckPoints(#[source] Box<CalibError>),
+    #[error("tie points: intersection from the GPS/INS orientations")]
+    TiePointsFromGnssIns(#[source] Box<CalibError>),
+    #[error("check point {id} is seen by fewer than 2 images")]
+    CheckPointNotAdjusted { id: u64 },
+    #[error("{poses} GPS/INS poses for {images} images: one pose per image is needed")]
+    PosesMismatch { poses: usize, images: usize },
+    #[error(
+        "the time offset needs a trajectory: poses without velocity and angular rate (an EOP \
+         file) cannot determine it"
+    )]
+    TimeOffsetWithoutMotion,
+    #[error("a free-network datum cannot be combined with GPS/INS observations")]
+    FreeDatumWithGnssIns,
+    #[error("{kind} point {id}")]
+    GeorefPoint {
+        kind: &'static str,
+        id: u64,
+        #[source]
+        source: Box<CalibError>,
+    },
 }

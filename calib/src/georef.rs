@@ -40,6 +40,7 @@
 //! included: correlations between images and between the calibration parameters.
 
 pub mod dem;
+pub mod points;
 
 use std::cell::Cell;
 

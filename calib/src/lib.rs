@@ -38,9 +38,11 @@ pub mod image_calibration;
 pub mod init;
 pub mod intersection;
 pub mod model_conversion;
+pub mod project;
 pub mod range;
 pub mod report;
 pub mod resection;
+pub mod sensor_orientation;
 pub mod targets;
 
 pub use check_points::{
@@ -53,6 +55,7 @@ pub use init::{
 };
 pub use intersection::{intersect, Intersection, MIN_INTERSECTION_ANGLE};
 pub use range::{bootstrap, Bootstrap};
+pub use report::system_calibration::system_calibration_text;
 pub use report::{high_io_correlations, text_report, CheckPointLine};
 pub use resection::{
     resect, resect_with, CameraPose, Resection, ResectionOptions, MIN_RESECTION_POINTS,

@@ -2,6 +2,8 @@
 //! and correlations (warning above 0.95), image residuals in px and µm, exterior orientations,
 //! object point precision, check points.
 
+pub mod system_calibration;
+
 use std::fmt::Write;
 
 use orient_ba::models::camera::io;

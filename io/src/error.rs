@@ -84,4 +84,8 @@ pub enum IoError {
         field: String,
         message: String,
     },
+    /// A well-formed file that does not fit the project it is read for (e.g. an image of the
+    /// project without an entry); `file` names the file or project where the mismatch is seen.
+    #[error("{file}: {message}")]
+    Inconsistent { file: String, message: String },
 }

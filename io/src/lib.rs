@@ -38,6 +38,7 @@
 //! * [`sbet`] — Applanix SBET and SMRMSG binary trajectories (velocities kept in the wander
 //!   frame as stored).
 
+pub mod adjustment_json;
 pub mod bal;
 pub mod dbat;
 pub mod dbat_network;
@@ -45,6 +46,8 @@ pub mod dbat_write;
 pub mod dem;
 pub mod error;
 pub mod exposures;
+pub mod georef_table;
+pub mod ins_poses;
 pub mod interchange;
 pub mod kfgins;
 pub mod kfgins_filter;
@@ -55,6 +58,7 @@ pub mod target_range_file;
 #[cfg(test)]
 mod test_support;
 mod text;
+pub mod user_crs;
 
 pub use error::IoError;
 

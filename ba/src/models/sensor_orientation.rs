@@ -16,7 +16,11 @@
 
 use std::sync::Arc;
 
+use std::str::FromStr;
+
 use nalgebra::{DMatrix, Matrix3, Matrix6, UnitQuaternion, Vector3};
+use orient_ins::log_so3;
+use orient_ins::sampling::LocalNavSample;
 
 use super::camera::io;
 use super::gnss_ins::{row_major, InsPose, RotationPrior};
@@ -25,6 +29,62 @@ use crate::covariance::Covariance;
 use crate::error::BaError;
 use crate::manifold::{Euclidean, So3Quaternion};
 use crate::problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock};
+
+/// The nominal mounting `M` of a camera on the IMU (the nominal `rot_body_from_cam`), both
+/// with the camera looking down (cam z = −body z). The boresight angles δ are reported
+/// relative to it: `rot_body_from_cam = M · Exp(δ)` (δ about the camera axes, rad).
+///
+/// * `nadir-x-forward`: image x along the flight direction (cam x = body x, cam y = −body y):
+///   `M = diag(1, −1, −1)`, the mounting of the AIMS mission;
+/// * `nadir-y-forward`: image y along the flight direction (cam x = body y, cam y = body x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mounting {
+    #[default]
+    NadirXForward,
+    NadirYForward,
+}
+
+impl Mounting {
+    /// The names of [`Mounting::name`] and [`FromStr`], in declaration order.
+    pub const NAMES: [&'static str; 2] = ["nadir-x-forward", "nadir-y-forward"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NadirXForward => Self::NAMES[0],
+            Self::NadirYForward => Self::NAMES[1],
+        }
+    }
+
+    /// `M` = the nominal `rot_body_from_cam` (columns: the cam axes in body).
+    pub fn rot_body_from_cam(self) -> Matrix3<f64> {
+        match self {
+            Self::NadirXForward => Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)),
+            Self::NadirYForward => Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0),
+        }
+    }
+
+    /// The boresight angles δ (rad, about the cam axes) of `rot_body_from_cam = M·Exp(δ)`:
+    /// `δ = Log(Mᵀ · rot_body_from_cam)`.
+    pub fn angles_of(self, rot_body_from_cam: &Matrix3<f64>) -> Vector3<f64> {
+        log_so3(&(self.rot_body_from_cam().transpose() * rot_body_from_cam))
+    }
+}
+
+impl FromStr for Mounting {
+    type Err = String;
+
+    /// One of [`Mounting::NAMES`]; the error lists them.
+    fn from_str(name: &str) -> Result<Self, String> {
+        match name {
+            "nadir-x-forward" => Ok(Self::NadirXForward),
+            "nadir-y-forward" => Ok(Self::NadirYForward),
+            _ => Err(format!(
+                "unknown mounting `{name}`: known are {}",
+                Self::NAMES.join(", ")
+            )),
+        }
+    }
+}
 
 /// The boresight calibration: values and which are estimated.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,6 +125,30 @@ pub struct InsObservation {
     pub strip: Option<usize>,
     pub pose: InsPose,
     pub covariance: Matrix6<f64>,
+}
+
+impl InsObservation {
+    /// The observation of image `image` (in `strip`) from a trajectory sample in the map frame
+    /// (position, `rot_map_from_body`, velocity, body rate) with `covariance` (the
+    /// [`InsPose`] residual's order).
+    pub fn from_sample(
+        image: usize,
+        strip: Option<usize>,
+        sample: &LocalNavSample,
+        covariance: Matrix6<f64>,
+    ) -> Self {
+        InsObservation {
+            image,
+            strip,
+            pose: InsPose {
+                pos_ins_in_map: sample.pos_in_map,
+                rot_map_from_body: UnitQuaternion::from_matrix(&sample.rot_map_from_body),
+                vel_in_map: sample.vel_in_map,
+                rate_in_body: sample.rate_in_body,
+            },
+            covariance,
+        }
+    }
 }
 
 /// Where the boresight parameters sit in the problem.
@@ -118,6 +202,20 @@ pub struct BoresightEstimate {
     pub io_correlation: Vec<(String, String, f64)>,
     /// The estimated per-strip position shifts with σ (empty when not estimated).
     pub strip_shifts: Vec<StripShiftEstimate>,
+}
+
+impl BoresightEstimate {
+    /// The adjusted boresight angles δ about the camera axes relative to `mounting` (rad,
+    /// [`Mounting::angles_of`]); their σ are [`Self::sigma_rotation`].
+    pub fn angles_about(&self, mounting: Mounting) -> Vector3<f64> {
+        mounting.angles_of(
+            &self
+                .boresight
+                .rot_body_from_cam
+                .to_rotation_matrix()
+                .into_inner(),
+        )
+    }
 }
 
 /// |r| above which an IO–boresight correlation is listed in

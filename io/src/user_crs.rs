@@ -1,5 +1,5 @@
-//! `orient adjust --control-crs enu|geodetic|ecef|utm:ZONE[N|S]`: the control and check points
-//! of a DBAT project in the user's coordinate system, converted into the adjustment's map frame
+//! The control and check points of a DBAT project in the user's coordinate system
+//! (`orient adjust --control-crs enu|geodetic|ecef|utm:ZONE[N|S]`), converted into the adjustment's map frame
 //! (the local ENU tangent plane of `--origin` / `<meta><map_origin>`, seed eq. 6–7) before the
 //! adjustment, and the adjusted coordinates written back in that system in the report and the
 //! JSON (`points_in_crs`). The conversions are `orient_ins::crs::Crs` (geodetic → ECEF → ENU,
@@ -17,20 +17,19 @@
 //! The σ are rotated into the map frame (`J diag(σ²) Jᵀ`); the adjustment weights each map axis
 //! with the square root of that covariance's diagonal (its small off-diagonal terms, from the
 //! tilt of the vertical and the grid convergence when σ east ≠ σ north, are dropped). A
-//! point's σ are all given or all absent (a fixed point). The map origin: `--origin LAT,LON[,H]`,
-//! the project's `<meta><map_origin>`, or else the mean of the control points (ellipsoid height
-//! of that mean; stated in the report).
+//! point's σ are all given or all absent (a fixed point). The map origin: the one given
+//! (`--origin LAT,LON[,H]`, or the project's `<meta><map_origin>`), or else the mean of the
+//! control points (ellipsoid height of that mean; stated in the report).
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{bail, Result};
 use nalgebra::Point3;
 use orient_ins::crs::Crs;
 use orient_ins::{Ellipsoid, Geodetic, LocalFrame};
-use orient_io::dbat::{DbatScript, ObjectPoint};
 
-use super::gnss_ins::map_origin;
+use crate::dbat::{DbatScript, ObjectPoint};
+use crate::IoError;
 
 /// The user CRS of an adjustment and its map frame.
 #[derive(Debug, Clone)]
@@ -43,42 +42,29 @@ pub struct UserCrs {
     pub given: Vec<(u64, &'static str, [f64; 3])>,
 }
 
-/// Parses `--control-crs`; `None` for the map frame itself (`enu`, or the option absent).
-pub fn parse(option: Option<&str>) -> Result<Option<Crs>> {
-    let Some(text) = option else {
-        return Ok(None);
-    };
-    let crs: Crs = text
-        .parse()
-        .map_err(|e| anyhow::anyhow!("--control-crs: {e}"))?;
-    Ok((crs != Crs::Enu).then_some(crs))
-}
-
-fn where_is(script: &DbatScript, p: &ObjectPoint, what: &str) -> String {
+/// An error at point `p` (of `kind`) of `script`: its file and line, the point named.
+fn at_point(script: &DbatScript, p: &ObjectPoint, kind: &str, message: String) -> IoError {
     let file = script.sources.get(p.source).map_or_else(
         || script.path.display().to_string(),
         |s| s.path.display().to_string(),
     );
-    format!("{file}:{}: {what} point {}", p.line, p.id)
+    IoError::Inconsistent {
+        file: format!("{file}:{}", p.line),
+        message: format!("{kind} point {}: {message}", p.id),
+    }
 }
 
 /// Converts the control and check points of `script` from `crs` into the map frame, in place
-/// (positions and σ), and returns the frame. `origin` is `--origin`.
+/// (positions and σ), and returns the frame. `origin`: the map origin given and where it came
+/// from (for the report), else the mean of the control points.
 pub fn convert(
     script: &mut DbatScript,
     crs: Crs,
-    origin: Option<&str>,
+    origin: Option<(Geodetic, String)>,
     project: &Path,
-) -> Result<UserCrs> {
-    let (origin, origin_source) = match map_origin(origin, &script.meta.entries, project)? {
-        Some(o) => (
-            o,
-            if origin.is_some() {
-                "--origin".to_string()
-            } else {
-                "the project's <meta><map_origin>".to_string()
-            },
-        ),
+) -> Result<UserCrs, IoError> {
+    let (origin, origin_source) = match origin {
+        Some(o) => o,
         None => {
             let o = mean_origin(script, crs, project)?;
             (o, "the mean of the control points".to_string())
@@ -92,22 +78,21 @@ pub fn convert(
         ("check", &mut script.check_points),
     ] {
         for p in points.iter_mut() {
-            let at = || where_is(&script_view, p, kind);
-            let map = crs.to_map(&frame, p.pos).map_err(|e| {
-                anyhow::anyhow!("{}: fields `x, y, z` in --control-crs {crs}: {e}", at())
-            })?;
+            let at = |message: String| at_point(&script_view, p, kind, message);
+            let map = crs
+                .to_map(&frame, p.pos)
+                .map_err(|e| at(format!("fields `x, y, z` in --control-crs {crs}: {e}")))?;
             let sigma = match p.sigma {
                 [None, None, None] => None,
                 [Some(a), Some(b), Some(c)] => Some([a, b, c]),
-                _ => bail!(
-                    "{}: with --control-crs {crs} a point has σ on all three coordinates or on none (its axes are mixed by the conversion)",
-                    at()
-                ),
+                _ => return Err(at(format!(
+                    "with --control-crs {crs} a point has σ on all three coordinates or on none (its axes are mixed by the conversion)"
+                ))),
             };
             if let Some(s) = sigma {
                 let cov = crs
                     .covariance_in_map(&frame, p.pos, s)
-                    .map_err(|e| anyhow::anyhow!("{}: σ in --control-crs {crs}: {e}", at()))?;
+                    .map_err(|e| at(format!("σ in --control-crs {crs}: {e}")))?;
                 p.sigma = [0, 1, 2].map(|a| Some(cov[(a, a)].max(0.0).sqrt()));
             }
             given.push((p.id, kind, p.pos));
@@ -123,26 +108,30 @@ pub fn convert(
 }
 
 /// The origin at the mean of the control points (or of the check points without control).
-fn mean_origin(script: &DbatScript, crs: Crs, project: &Path) -> Result<Geodetic> {
+fn mean_origin(script: &DbatScript, crs: Crs, project: &Path) -> Result<Geodetic, IoError> {
     let points: Vec<&ObjectPoint> = if script.control_points.is_empty() {
         script.check_points.iter().collect()
     } else {
         script.control_points.iter().collect()
     };
     if points.is_empty() {
-        bail!(
-            "{}: --control-crs {crs} needs a map origin: --origin LAT,LON[,H], <meta><map_origin>, or control points",
-            project.display()
-        );
+        return Err(IoError::Inconsistent {
+            file: project.display().to_string(),
+            message: format!(
+                "--control-crs {crs} needs a map origin: --origin LAT,LON[,H], <meta><map_origin>, or control points"
+            ),
+        });
     }
     // Any frame will do to go through ECEF: the mean is taken in ECEF.
     let earth = LocalFrame::new(Ellipsoid::WGS84, Geodetic::from_degrees(0.0, 0.0, 0.0));
     let mut sum = nalgebra::Vector3::zeros();
     for p in &points {
         let enu = crs.to_map(&earth, p.pos).map_err(|e| {
-            anyhow::anyhow!(
-                "{}: fields `x, y, z` in --control-crs {crs}: {e}",
-                where_is(script, p, "control")
+            at_point(
+                script,
+                p,
+                "control",
+                format!("fields `x, y, z` in --control-crs {crs}: {e}"),
             )
         })?;
         sum += earth.enu_to_ecef(&enu).coords;
