@@ -62,7 +62,6 @@ use std::collections::HashMap;
 
 use nalgebra::{Matrix3, Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 use orient_ba::models::camera::{corrected_image_point, io, Affinity};
-use orient_ba::models::gnss_ins::InsPose;
 use orient_ba::models::network::{Camera, Image, Network, ObjectPoint, Observation, PointKind};
 use orient_ba::models::sensor_orientation::{Boresight, InsObservation};
 use orient_calib::{
@@ -70,7 +69,9 @@ use orient_calib::{
 };
 use orient_ins::log_so3;
 
-use crate::aims::{nominal_rot_body_from_cam, AimsMission, PointKind as AimsKind};
+use orient_calib::sensor_orientation;
+
+use crate::aims::{nominal_rot_body_from_cam, AimsMission, MapNavSample, PointKind as AimsKind};
 
 /// Cells per image side of the spread criterion of [`select_tie_points`] (3 × 3, the von
 /// Gruber layout).
@@ -414,18 +415,35 @@ pub fn select_gcps(mission: &AimsMission, n: usize) -> Vec<usize> {
     chosen
 }
 
-/// Image EOs by direct georeferencing from `nav_in_map` with `boresight` (the model of
-/// `InsPose`): `R_mb(dt) = R_mb·Exp(ω·dt)`, `X0 = p + v·dt + R_mb(dt)·o`,
-/// `R_cm = (R_mb(dt)·R_bc)ᵀ`. Image `k` is mission image `k`, camera 0.
+/// Image EOs by direct georeferencing from `nav_in_map` with `boresight`
+/// ([`orient_calib::sensor_orientation::direct_georeferencing`], the model of `InsPose`):
+/// `R_mb(dt) = R_mb·Exp(ω·dt)`, `X0 = p + v·dt + R_mb(dt)·o`, `R_cm = (R_mb(dt)·R_bc)ᵀ`.
+/// Image `k` is mission image `k` (named `s{strip}i{index}`), camera 0.
 pub fn direct_georeferencing(mission: &AimsMission, boresight: &Boresight) -> Vec<Image> {
+    sensor_orientation::direct_georeferencing(
+        &mission_images(mission),
+        &mission_samples(mission),
+        boresight,
+    )
+}
+
+/// The mission's images, named `s{strip}i{index}`, camera 0, not yet oriented.
+fn mission_images(mission: &AimsMission) -> Vec<Image> {
     mission
         .images
         .iter()
-        .map(|im| {
-            orient_calib::georef::GeorefPose::at_exposure(&im.nav_in_map, boresight)
-                .oriented_image(format!("s{}i{:02}", im.strip, im.index_in_strip), 0)
+        .map(|im| Image {
+            name: format!("s{}i{:02}", im.strip, im.index_in_strip),
+            camera: 0,
+            rot_cam_from_map: UnitQuaternion::identity(),
+            centre_in_map: Point3::origin(),
         })
         .collect()
+}
+
+/// The GPS/INS sample of every mission image (map frame).
+fn mission_samples(mission: &AimsMission) -> Vec<MapNavSample> {
+    mission.images.iter().map(|im| im.nav_in_map).collect()
 }
 
 /// The ray (origin, direction in map) of a sensor measurement in `image` with `camera`.
@@ -557,17 +575,7 @@ pub fn ins_observation(
     for a in 0..3 {
         covariance[(a, a)] += position_sigma_floor * position_sigma_floor;
     }
-    InsObservation {
-        image: k,
-        strip: Some(mission.images[k].strip),
-        pose: InsPose {
-            pos_ins_in_map: nav.pos_in_map,
-            rot_map_from_body: UnitQuaternion::from_matrix(&nav.rot_map_from_body),
-            vel_in_map: nav.vel_in_map,
-            rate_in_body: nav.rate_in_body,
-        },
-        covariance,
-    }
+    InsObservation::from_sample(k, Some(mission.images[k].strip), nav, covariance)
 }
 
 /// The ISO network of `mission` (see the module doc) and its book.
@@ -636,19 +644,22 @@ pub fn check_points(
 }
 
 /// The check points of `book` intersected from EOs by direct georeferencing
-/// ([`direct_georeferencing`] with `boresight`) and `camera`'s IO.
+/// ([`direct_georeferencing`] with `boresight`) and `camera`'s IO
+/// ([`orient_calib::sensor_orientation::dg_check_points`]).
 pub fn dg_check_points(
     mission: &AimsMission,
     book: &NetworkBook,
     camera: &Camera,
     boresight: &Boresight,
 ) -> Result<CheckPointSummary, CalibError> {
-    let net = Network {
-        cameras: vec![camera.clone()],
-        images: direct_georeferencing(mission, boresight),
-        ..Network::default()
-    };
-    check_points(&net, book)
+    sensor_orientation::dg_check_points(
+        &mission_images(mission),
+        &mission_samples(mission),
+        camera,
+        boresight,
+        &book.check_points,
+        &book.check_observations,
+    )
 }
 
 /// Errors of a boresight against the mission's truth.

@@ -4,7 +4,6 @@
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use orient_ba::models::camera::{corrected_image_point, io, Affinity};
-use orient_ba::models::gnss_ins::InsPose;
 use orient_ba::models::network::{
     Camera, Image, Network, ObjectPoint, Observation, PointKind as NetPointKind,
 };
@@ -225,17 +224,7 @@ pub fn range_calibration_network(
                 .covariance
                 .unwrap_or_else(|| panic!("the smoothed NavSample of pair {p} has no covariance"))
                 * scale;
-            InsObservation {
-                image: i,
-                strip: Some(0),
-                pose: InsPose {
-                    pos_ins_in_map: nav.pos_in_map,
-                    rot_map_from_body: UnitQuaternion::from_matrix(&nav.rot_map_from_body),
-                    vel_in_map: nav.vel_in_map,
-                    rate_in_body: nav.rate_in_body,
-                },
-                covariance,
-            }
+            InsObservation::from_sample(i, Some(0), nav, covariance)
         })
         .collect();
     net.boresight = Some(boresight);
