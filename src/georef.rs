@@ -54,8 +54,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use orient_calib::georef::points::{
-    error_summary, exposure_poses, georef_targets, georeference_points, GeorefErrorSummary,
-    GeorefOptions, GeorefPoints, PointSelection,
+    error_summaries, georef_targets, georeference_points, GeorefErrorSummary, GeorefOptions,
+    GeorefPoints, PointSelection,
 };
 use orient_calib::georef::{GeorefCamera, HeightGrid, Surface};
 use orient_calib::CalibError;
@@ -190,26 +190,14 @@ pub fn run(req: &GeorefArgs) -> Result<()> {
         Some(path) => read_system_calibration(path, req.ins.mounting)?,
         None => SystemCalibrationFile::nominal(req.ins.mounting),
     };
-    let mut camera = net.cameras[0].clone();
-    let mut sigma_c_xp_yp = [0.0; 3];
-    if let Some((iop, s)) = cal.io {
-        camera.iop = iop;
-        sigma_c_xp_yp = s;
-    }
+    let (camera, sigma_c_xp_yp) = cal.camera(&net.cameras[0]);
     let names: Vec<String> = net.images.iter().map(|im| im.name.clone()).collect();
     let ins = InsSourceArgs {
         mounting: cal.mounting,
         ..req.ins.clone()
     };
     let poses = ins.read_poses(&source, &names, &script.meta.entries, project)?;
-    let georef = exposure_poses(
-        &poses.samples,
-        &cal.rot_body_from_cam,
-        &cal.offset_in_body,
-        cal.time_offset,
-        &cal.sigma_boresight,
-        &cal.sigma_offset,
-    );
+    let georef = cal.exposure_poses(&poses.samples);
     let options = req.options();
     let targets = georef_targets(
         net,
@@ -230,10 +218,7 @@ pub fn run(req: &GeorefArgs) -> Result<()> {
             project.display(), points.num_targets, options.points.name(), points.skipped_single_ray
         );
     }
-    let summaries: Vec<(&str, GeorefErrorSummary)> = ["check", "control"]
-        .into_iter()
-        .filter_map(|k| error_summary(&points.rows, k).map(|s| (k, s)))
-        .collect();
+    let summaries = error_summaries(&points.rows);
     if let Some(out) = &req.out {
         orient_io::write_atomically(out, georef_csv(&points.rows, &names).as_bytes())?;
     }

@@ -17,11 +17,15 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
 use orient_ba::models::camera::io;
+use orient_ba::models::network::Camera;
 use orient_ba::models::sensor_orientation::Mounting;
+use orient_calib::georef::points::exposure_poses;
+use orient_calib::georef::{GeorefPose, GeorefSigma};
 use orient_calib::high_io_correlations;
 use orient_calib::project::ProjectAdjustment;
 use orient_calib::report::CheckPointLine;
 use orient_calib::sensor_orientation::SystemCalibration;
+use orient_ins::sampling::LocalNavSample;
 use orient_ins::{exp_so3, ARCSEC};
 use serde_json::{json, Map, Value};
 
@@ -213,6 +217,33 @@ impl SystemCalibrationFile {
                 mounting.name()
             ),
         }
+    }
+}
+
+impl SystemCalibrationFile {
+    /// `camera` with the file's IO, and the σ of c, xp, yp (mm; 0 without the file's camera).
+    pub fn camera(&self, camera: &Camera) -> (Camera, [f64; 3]) {
+        let mut camera = camera.clone();
+        match self.io {
+            Some((iop, sigma)) => {
+                camera.iop = iop;
+                (camera, sigma)
+            }
+            None => (camera, [0.0; 3]),
+        }
+    }
+
+    /// The georeferencing pose and σ of every exposure of `samples` with this calibration
+    /// ([`orient_calib::georef::points::exposure_poses`]).
+    pub fn exposure_poses(&self, samples: &[LocalNavSample]) -> Vec<(GeorefPose, GeorefSigma)> {
+        exposure_poses(
+            samples,
+            &self.rot_body_from_cam,
+            &self.offset_in_body,
+            self.time_offset,
+            &self.sigma_boresight,
+            &self.sigma_offset,
+        )
     }
 }
 

@@ -269,45 +269,6 @@ impl Residual for ImagePoint {
     }
 }
 
-/// A point observed directly in map coordinates (control point, prior on a projection centre):
-/// `r = X − X_obs` (3, map units). Weighted per axis with `ResidualBlock::with_sqrt_information`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PointObservation {
-    pub observed: [f64; 3],
-}
-
-const POINT_BLOCKS: [usize; 1] = [3];
-
-impl Residual for PointObservation {
-    fn num_residuals(&self) -> usize {
-        3
-    }
-
-    fn parameter_block_sizes(&self) -> &[usize] {
-        &POINT_BLOCKS
-    }
-
-    fn evaluate(
-        &self,
-        parameters: &[&[f64]],
-        residuals: &mut [f64],
-        jacobians: Option<JacobianSlots<'_, '_>>,
-    ) -> Result<(), EvalError> {
-        for i in 0..3 {
-            residuals[i] = parameters[0][i] - self.observed[i];
-        }
-        if let Some(jac) = jacobians {
-            if let Some(j) = jac[0].as_deref_mut() {
-                j.fill(0.0);
-                j[0] = 1.0;
-                j[4] = 1.0;
-                j[8] = 1.0;
-            }
-        }
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

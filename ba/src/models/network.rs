@@ -6,7 +6,7 @@
 //! every parameter is individually free or fixed); per image `rot_cam_from_map` (unit
 //! quaternion, [`So3Quaternion`]) and the projection centre `X0`; per object point `X`
 //! (eliminated by the Schur complement). Observations: [`ImagePoint`] per measurement
-//! (σ in mm), [`PointObservation`] for weighted control (σ per axis). Fixed control points
+//! (σ in mm), a [`Prior`] on the point for weighted control (σ per axis). Fixed control points
 //! are fixed blocks; check points are never adjusted (they are intersected afterwards by
 //! the caller from the adjusted orientations).
 //!
@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, Point3, UnitQuaternion};
 
-use super::camera::{io, Affinity, ImagePoint, PointObservation};
+use super::camera::{io, Affinity, ImagePoint};
 use super::priors::{Distance, Prior};
 use super::sensor_orientation::{
     add_ins_observations, common_attitude_covariance, Boresight, BoresightBlocks,
@@ -310,9 +310,7 @@ impl Network {
                     ];
                     problem.add_residual_block(
                         ResidualBlock::new(
-                            PointObservation {
-                                observed: p.reference.coords.into(),
-                            },
+                            Prior::new(p.reference.coords.as_slice()),
                             &[id],
                         )
                         .with_sqrt_information(w)

@@ -219,6 +219,14 @@ pub struct GeorefErrorSummary {
     pub rms_normalised: [f64; 3],
 }
 
+/// The [`error_summary`] of the check points and of the control points, where there are any.
+pub fn error_summaries(rows: &[GeorefRow]) -> Vec<(&'static str, GeorefErrorSummary)> {
+    ["check", "control"]
+        .into_iter()
+        .filter_map(|k| error_summary(rows, k).map(|s| (k, s)))
+        .collect()
+}
+
 /// [`GeorefErrorSummary`] of the rows of `kind`; `None` when none has a reference.
 pub fn error_summary(rows: &[GeorefRow], kind: &str) -> Option<GeorefErrorSummary> {
     let with: Vec<(&GeorefRow, Vector3<f64>)> = rows
