@@ -55,6 +55,7 @@ pub mod target_range_file;
 #[cfg(test)]
 mod test_support;
 mod text;
+mod xml;
 
 pub use error::IoError;
 

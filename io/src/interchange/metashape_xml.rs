@@ -52,37 +52,20 @@ use orient_calib::model_conversion::{metashape_param, MetashapeCamera, PixelRayM
 use roxmltree::{Document, Node};
 
 use super::{invalid, shortest};
-use crate::text::{number, parse_error, read_bytes, show, unsigned};
+use crate::text::{number, parse_error, show, unsigned};
+use crate::xml::{parse_xml, read_xml_text};
 use crate::{write_atomically, IoError};
 
 /// Reads a Metashape calibration XML. Errors name `path`, the line and the element.
 pub fn read_metashape_calibration(path: &Path) -> Result<MetashapeCamera, IoError> {
     let file = path.display().to_string();
-    let bytes = read_bytes(path)?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
-        IoError::Xml {
-            file: file.clone(),
-            line: 1 + valid.iter().filter(|&&b| b == b'\n').count(),
-            column: 1 + valid.iter().rev().take_while(|&&b| b != b'\n').count(),
-            message: "the document is not valid UTF-8".to_owned(),
-        }
-    })?;
+    let text = read_xml_text(path, &file)?;
     parse_metashape_calibration(&text, &file)
 }
 
 /// Parses the text of a Metashape calibration XML; `file` names it in errors.
 pub fn parse_metashape_calibration(text: &str, file: &str) -> Result<MetashapeCamera, IoError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let doc = Document::parse(text).map_err(|e| {
-        let pos = e.pos();
-        IoError::Xml {
-            file: file.to_owned(),
-            line: pos.row as usize,
-            column: pos.col as usize,
-            message: e.to_string(),
-        }
-    })?;
+    let doc = parse_xml(text, file)?;
     let line_of = |node: Node<'_, '_>| doc.text_pos_at(node.range().start).row as usize;
     let calibration = find_calibration(&doc, file, line_of)?;
     let cal_line = line_of(calibration);
