@@ -7,7 +7,7 @@ use std::path::Path;
 use roxmltree::Node;
 
 use super::nodes::{element_path, elements, inner_source, tag, Ctx};
-use super::script::{SourceFile, SourceRole};
+use super::sources::{SourceFile, SourceRole};
 use crate::text::{parse_error, show};
 use crate::xml::parse_xml;
 use crate::IoError;

@@ -1,9 +1,16 @@
-//! The `format` attribute of a table: DBAT's column names per table kind, which values each
-//! column sets (to reject `sx,sxy`), and the parsed [`TableFormat`] (see "Tables" in the module
-//! docs of [`crate::dbat`]).
+//! The `format` and `units` attributes of a table: DBAT's column names per table kind, which
+//! values each column sets (to reject `sx,sxy`), the parsed [`TableFormat`], and the unit of
+//! prior-EO angles ([`AngleUnit`]); see "Tables" in the module docs of [`crate::dbat`].
 
-use super::tables::AngleUnit;
 use crate::text::show;
+
+/// The `units` attribute of a prior-EO file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AngleUnit {
+    Radian,
+    Degrees,
+    Gon,
+}
 
 /// Which columns a table kind knows, by format name.
 pub(super) type ColumnSet = &'static [(&'static str, Col)];

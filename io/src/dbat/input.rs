@@ -3,21 +3,21 @@
 //! and the checks across files (duplicate ids, a point both control and check point).
 
 use std::collections::HashMap;
-use std::path::PathBuf;
 
 use roxmltree::Node;
 
 use super::cameras::Camera;
 use super::columns::{
-    eo_format, table_format, TableFormat, IMAGE_COLUMNS, IMAGE_POINT_COLUMNS, OBJECT_COLUMNS,
+    eo_format, table_format, AngleUnit, TableFormat, IMAGE_COLUMNS, IMAGE_POINT_COLUMNS,
+    OBJECT_COLUMNS,
 };
 use super::filters::FilterAction;
 use super::nodes::{element_path, elements, tag, Ctx};
 use super::paths::ScriptDir;
-use super::script::{SourceFile, SourceRole};
+use super::sources::{SourceFile, SourceRole};
 use super::tables::{
-    check_unique_observations, image_points, images, object_points, prior_eo, AngleUnit, Image,
-    ImagePoint, ObjectPoint, PriorEo,
+    check_unique_observations, image_points, images, object_points, prior_eo, Image, ImagePoint,
+    ObjectPoint, PriorEo,
 };
 use crate::text::{parse_error, show};
 use crate::IoError;
@@ -187,28 +187,6 @@ impl<'a, 'input> Ctx<'a, 'input> {
             ));
         };
         parse(format).map_err(|m| self.attr_error(file, "format", m))
-    }
-
-    pub(super) fn source_file(
-        &self,
-        node: Node<'_, '_>,
-        role: SourceRole,
-        raw_path: String,
-        path: PathBuf,
-    ) -> SourceFile {
-        SourceFile {
-            role,
-            path,
-            raw_path,
-            line: self.line(node),
-            format: node.attribute("format").map(str::to_owned),
-            attributes: node
-                .attributes()
-                .filter(|a| a.name() != "format")
-                .map(|a| (a.name().to_owned(), a.value().to_owned()))
-                .collect(),
-            filters: Vec::new(),
-        }
     }
 
     pub(super) fn point_section(

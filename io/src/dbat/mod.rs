@@ -130,6 +130,7 @@ mod nodes;
 mod operations;
 mod paths;
 mod script;
+mod sources;
 mod tables;
 mod validate;
 
@@ -137,11 +138,13 @@ mod validate;
 mod tests;
 
 pub use cameras::{AutoOr, Camera, CameraConstant, PrincipalPoint, SensorSize};
+pub use columns::AngleUnit;
 pub use filters::{FilterAction, PointFilter};
 pub use operations::{Operation, OperationKind, ParamGroups, ParamSetting};
 pub use paths::ScriptDir;
-pub use script::{read_dbat_script, DbatScript, Meta, SourceFile, SourceRole};
+pub use script::{read_dbat_script, DbatScript, Meta};
+pub use sources::{SourceFile, SourceRole};
 pub use tables::{
-    read_image_points, read_images, read_object_points, read_prior_eo, AngleUnit, Image,
-    ImagePoint, ObjectPoint, PriorEo,
+    read_image_points, read_images, read_object_points, read_prior_eo, Image, ImagePoint,
+    ObjectPoint, PriorEo,
 };

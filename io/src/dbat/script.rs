@@ -6,11 +6,12 @@ use std::path::{Path, PathBuf};
 use roxmltree::Node;
 
 use super::cameras::Camera;
-use super::filters::PointFilter;
+use super::columns::AngleUnit;
 use super::nodes::{elements, plain_text, tag, Ctx};
 use super::operations::Operation;
 use super::paths::ScriptDir;
-use super::tables::{AngleUnit, Image, ImagePoint, ObjectPoint, PriorEo};
+use super::sources::SourceFile;
+use super::tables::{Image, ImagePoint, ObjectPoint, PriorEo};
 use crate::xml::{parse_xml, read_xml_text};
 use crate::IoError;
 
@@ -54,37 +55,6 @@ pub struct Meta {
     /// Every child element (name included) as `(tag, text)`, in order; the text of nested
     /// elements (`version_history`) is joined, whitespace collapsed to single blanks.
     pub entries: Vec<(String, String)>,
-}
-
-/// What a file named by the script holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SourceRole {
-    ControlPoints,
-    CheckPoints,
-    Images,
-    ImagePoints,
-    PriorEo,
-    /// A DBAT camera XML document (`<cameras><file>`).
-    Cameras,
-}
-
-/// A file named by a `<file>` element.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SourceFile {
-    pub role: SourceRole,
-    /// The resolved path that was read.
-    pub path: PathBuf,
-    /// The path as written in the XML.
-    pub raw_path: String,
-    /// 1-based line of the `<file>` element in the XML.
-    pub line: usize,
-    /// The `format` attribute, if any.
-    pub format: Option<String>,
-    /// The other attributes of `<file>` (`sxy`, `units`, …) as written.
-    pub attributes: Vec<(String, String)>,
-    /// The `<filter>` elements of the section (control and check points), in order; they
-    /// apply to all files of the section and are recorded on each.
-    pub filters: Vec<PointFilter>,
 }
 
 /// Reads a DBAT script XML and every table it names (not the images). See the module docs for

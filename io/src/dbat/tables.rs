@@ -6,8 +6,8 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::columns::{
-    eo_format, sigma_span, table_format, Col, TableFormat, IMAGE_COLUMNS, IMAGE_POINT_COLUMNS,
-    OBJECT_COLUMNS,
+    eo_format, sigma_span, table_format, AngleUnit, Col, TableFormat, IMAGE_COLUMNS,
+    IMAGE_POINT_COLUMNS, OBJECT_COLUMNS,
 };
 use crate::text::{
     is_blank_or_comment, number, numbered_lines, parse_error, positive, read_text, show,
@@ -79,14 +79,6 @@ pub struct PriorEo {
     pub sigma_angles: [Option<f64>; 3],
     pub source: usize,
     pub line: usize,
-}
-
-/// The `units` attribute of a prior-EO file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AngleUnit {
-    Radian,
-    Degrees,
-    Gon,
 }
 
 /// Reads a control/check-point table with a DBAT `format` string (e.g. `id,label,x,y,z,sxyz`).

@@ -1,7 +1,8 @@
 //! The cross-references the reader leaves alone: [`DbatScript::validate`] checks that every
 //! image point and prior EO names a known image.
 
-use super::script::{DbatScript, SourceRole};
+use super::script::DbatScript;
+use super::sources::SourceRole;
 use crate::text::parse_error;
 use crate::IoError;
 
