@@ -158,22 +158,6 @@ pub struct ImuNoise {
     pub correlation_time: f64,
 }
 
-impl ImuNoise {
-    /// The noise model of a simulated IMU grade: the in-run instability drives the bias states
-    /// (their initial σ, turn-on included, is [`crate::integration::SensorSigma::from_grade`]).
-    pub fn from_grade(grade: &crate::sensors::ImuGrade) -> Self {
-        Self {
-            angle_random_walk: Vector3::repeat(grade.angle_random_walk),
-            velocity_random_walk: Vector3::repeat(grade.velocity_random_walk),
-            gyro_bias: Vector3::repeat(grade.gyro_bias_instability),
-            accel_bias: Vector3::repeat(grade.accel_bias_instability),
-            gyro_scale: Vector3::repeat(grade.gyro_scale),
-            accel_scale: Vector3::repeat(grade.accel_scale),
-            correlation_time: grade.bias_correlation_time,
-        }
-    }
-}
-
 /// The gravity disturbance model: stationary σ of the two deflections (rad) and of the
 /// anomaly (m/s²), and the correlation distance (m): `τ = distance / max(speed, 1 m/s)`.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -14,6 +14,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::error_state::{GravityNoise, ImuNoise};
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::mechanization::{ImuIncrement, NavState};
 
@@ -81,6 +82,24 @@ impl ImuGrade {
         velocity_random_walk: 0.2 / 60.0,
         bias_correlation_time: 1800.0,
     };
+}
+
+// The filter's side of a grade lives here, beside the grade, so that `error_state` does not
+// depend on the simulator (which uses its `GravityNoise`).
+impl ImuNoise {
+    /// The noise model of a simulated IMU grade: the in-run instability drives the bias states
+    /// (their initial σ, turn-on included, is [`crate::integration::SensorSigma::from_grade`]).
+    pub fn from_grade(grade: &ImuGrade) -> Self {
+        Self {
+            angle_random_walk: Vector3::repeat(grade.angle_random_walk),
+            velocity_random_walk: Vector3::repeat(grade.velocity_random_walk),
+            gyro_bias: Vector3::repeat(grade.gyro_bias_instability),
+            accel_bias: Vector3::repeat(grade.accel_bias_instability),
+            gyro_scale: Vector3::repeat(grade.gyro_scale),
+            accel_scale: Vector3::repeat(grade.accel_scale),
+            correlation_time: grade.bias_correlation_time,
+        }
+    }
 }
 
 /// The errors actually applied, for the truth of a simulation.
@@ -153,7 +172,7 @@ pub fn corrupt_imu(
 pub fn simulate_gravity_disturbance(
     ellipsoid: &Ellipsoid,
     states: &[NavState],
-    model: &crate::error_state::GravityNoise,
+    model: &GravityNoise,
     seed: u64,
 ) -> Vec<Vector3<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

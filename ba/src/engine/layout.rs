@@ -12,9 +12,12 @@
 
 use std::ops::Range;
 
-use super::schur::MAX_ELIMINATED_TANGENT;
 use crate::error::BaError;
 use crate::problem::{BlockState, Problem};
+
+/// Largest tangent size of an eliminated block (points: 3): checked here when the layout is
+/// built, so the Schur pass can work in stack buffers of this size.
+pub(crate) const MAX_ELIMINATED_TANGENT: usize = 16;
 
 /// Residual blocks per evaluation chunk.
 const RESIDUALS_PER_CHUNK: usize = 256;

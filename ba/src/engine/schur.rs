@@ -28,12 +28,10 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
+pub(crate) use super::layout::MAX_ELIMINATED_TANGENT;
 use super::layout::{Layout, NONE};
 use super::shared::SharedMut;
 use super::small::{add_ata, add_atb, add_atv, invert_spd, set_ab, sub_atb};
-
-/// Largest tangent size of an eliminated block (points: 3); checked by the layout.
-pub(crate) const MAX_ELIMINATED_TANGENT: usize = 16;
 
 /// Upper bound on the work chunks (and so on the partial copies of S).
 const MAX_WORK_CHUNKS: usize = 8;
