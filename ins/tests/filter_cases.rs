@@ -910,6 +910,37 @@ fn bad_input_gives_the_right_error_and_never_panics() {
     };
     assert!(run("valid", imu, &ms).is_ok());
 
+    documented_errors(&run, &opts, init, imu, &ms);
+
+    let hostile = hostile_cases(&opts, init, imu, &ms);
+    for (name, o, i, imu, ms) in &hostile {
+        let r = run_guarded(name, o, i, imu, ms);
+        println!(
+            "{name}: {:?}",
+            r.map(|p| (p.states.len(), p.updates.len(), p.outside_imu))
+        );
+    }
+    // Of these, the outside measurements are counted, the in-interval ones each get an epoch.
+    let p = run_guarded("outside", &opts, &init, imu, &hostile[12].4).unwrap();
+    assert_eq!((p.updates.len(), p.outside_imu), (0, 3));
+    let p = run_guarded("in one interval", &opts, &init, imu, &hostile[13].4).unwrap();
+    assert_eq!((p.updates.len(), p.states.len()), (4, imu.len() + 4));
+}
+
+/// The outcome of one forward pass.
+type Pass = Result<ForwardPass, IntegrationError>;
+
+/// A run of the forward filter, named and logged.
+type Run<'r> = dyn Fn(&str, &[orient_ins::ImuIncrement], &[Measurement]) -> Pass + 'r;
+
+/// Each documented error of `run_forward` with its fields.
+fn documented_errors(
+    run: &Run<'_>,
+    opts: &IntegrationOptions,
+    init: InitialState,
+    imu: &[orient_ins::ImuIncrement],
+    ms: &[Measurement],
+) {
     // Too few increments.
     assert_eq!(
         run("no IMU", &imu[..0], &ms).unwrap_err(),
@@ -921,7 +952,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
     );
 
     // IMU time not increasing: repeated, going back, NaN.
-    let mut bad = imu.clone();
+    let mut bad = imu.to_vec();
     bad[5].time = bad[4].time;
     assert_eq!(
         run("repeated IMU time", &bad, &ms).unwrap_err(),
@@ -930,7 +961,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
             time: imu[4].time
         }
     );
-    let mut bad = imu.clone();
+    let mut bad = imu.to_vec();
     bad[7].time = bad[6].time - 0.001;
     assert_eq!(
         run("IMU time going back", &bad, &ms).unwrap_err(),
@@ -939,7 +970,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
             time: imu[6].time - 0.001
         }
     );
-    let mut bad = imu.clone();
+    let mut bad = imu.to_vec();
     bad[3].time = f64::NAN;
     assert!(matches!(
         run("NaN IMU time", &bad, &ms).unwrap_err(),
@@ -947,7 +978,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
     ));
 
     // Measurements out of order.
-    let mut bad = ms.clone();
+    let mut bad = ms.to_vec();
     bad.swap(2, 3);
     assert_eq!(
         run("swapped measurements", imu, &bad).unwrap_err(),
@@ -975,7 +1006,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
         run("NaN position σ", imu, &bad).unwrap_err(),
         IntegrationError::BadSigma { index: 5, time, sigma } if time == t5 && sigma.is_nan()
     ));
-    let mut bad = ms.clone();
+    let mut bad = ms.to_vec();
     bad.insert(
         6,
         Measurement::Velocity(GnssVelocity {
@@ -993,7 +1024,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
         }
     );
     for sigma in [0.0, -1.0, f64::NAN] {
-        let mut bad = ms.clone();
+        let mut bad = ms.to_vec();
         bad.insert(0, Measurement::ZeroVelocity { time: 0.5, sigma });
         let err = run("bad ZUPT σ", imu, &bad).unwrap_err();
         assert!(
@@ -1020,7 +1051,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
         (11, f64::INFINITY),
         (12, f64::NEG_INFINITY),
     ] {
-        let mut bad = imu.clone();
+        let mut bad = imu.to_vec();
         if k == 10 {
             bad[k].dtheta.y = v;
         } else {
@@ -1033,95 +1064,116 @@ fn bad_input_gives_the_right_error_and_never_panics() {
             e => panic!("increment {k}: {e:?}"),
         }
     }
+}
 
-    // Hostile inputs outside the documented checks: whatever comes back, no panic.
+type Case<'a> = (
+    &'a str,
+    IntegrationOptions,
+    InitialState,
+    Vec<orient_ins::ImuIncrement>,
+    Vec<Measurement>,
+);
+
+/// Inputs outside the documented checks (non-finite fixes, dt, σ, options; measurements outside
+/// the IMU data or several in one interval): whatever comes back, no panic.
+fn hostile_cases(
+    opts: &IntegrationOptions,
+    init: InitialState,
+    imu: &[orient_ins::ImuIncrement],
+    ms: &[Measurement],
+) -> Vec<Case<'static>> {
     let nan_fix = {
-        let mut m = ms.clone();
+        let mut m = ms.to_vec();
         if let Measurement::Position(f) = &mut m[5] {
             f.position.lat = f64::NAN;
         }
         m
     };
     let far_fix = {
-        let mut m = ms.clone();
+        let mut m = ms.to_vec();
         if let Measurement::Position(f) = &mut m[5] {
             f.position.height = 1e300;
         }
         m
     };
-    type Case<'a> = (
-        &'a str,
-        IntegrationOptions,
-        InitialState,
-        Vec<orient_ins::ImuIncrement>,
-        Vec<Measurement>,
-    );
     let mut hostile: Vec<Case> = Vec::new();
     let mut push = |name, o: &IntegrationOptions, i: &InitialState, imu: Vec<_>, ms: Vec<_>| {
         hostile.push((name, o.clone(), *i, imu, ms))
     };
     let edit_imu = |f: &dyn Fn(&mut Vec<orient_ins::ImuIncrement>)| {
-        let mut v = imu.clone();
+        let mut v = imu.to_vec();
         f(&mut v);
         v
     };
-    push("NaN fix latitude", &opts, &init, imu.clone(), nan_fix);
+    push("NaN fix latitude", &opts, &init, imu.to_vec(), nan_fix);
     push(
         "fix 1e300 m high",
         &opts,
         &init,
-        imu.clone(),
+        imu.to_vec(),
         far_fix.clone(),
     );
     let mut o = opts.clone();
     o.chi2_gate = false;
-    push("fix 1e300 m high, no gate", &o, &init, imu.clone(), far_fix);
+    push(
+        "fix 1e300 m high, no gate",
+        &o,
+        &init,
+        imu.to_vec(),
+        far_fix,
+    );
     push(
         "zero dt",
         &opts,
         &init,
         edit_imu(&|v| v[100].dt = 0.0),
-        ms.clone(),
+        ms.to_vec(),
     );
     push(
         "negative dt",
         &opts,
         &init,
         edit_imu(&|v| v[100].dt = -0.005),
-        ms.clone(),
+        ms.to_vec(),
     );
     push(
         "1e300 Δv",
         &opts,
         &init,
         edit_imu(&|v| v[50].dvel.z = 1e300),
-        ms.clone(),
+        ms.to_vec(),
     );
     let mut i = init;
     i.sigma_pos_ned.x = f64::NAN;
-    push("NaN initial σ", &opts, &i, imu.clone(), ms.clone());
+    push("NaN initial σ", &opts, &i, imu.to_vec(), ms.to_vec());
     let mut i = init;
     i.state.position.lat = f64::NAN;
-    push("NaN initial latitude", &opts, &i, imu.clone(), ms.clone());
+    push("NaN initial latitude", &opts, &i, imu.to_vec(), ms.to_vec());
     let mut o = opts.clone();
     o.propagation_interval = 0.0;
-    push("propagation interval 0", &o, &init, imu.clone(), ms.clone());
+    push(
+        "propagation interval 0",
+        &o,
+        &init,
+        imu.to_vec(),
+        ms.to_vec(),
+    );
     let mut o = opts.clone();
     o.propagation_interval = f64::NAN;
     o.smoother_interval = f64::NAN;
-    push("NaN intervals", &o, &init, imu.clone(), ms.clone());
+    push("NaN intervals", &o, &init, imu.to_vec(), ms.to_vec());
     let mut o = opts.clone();
     o.imu_noise.correlation_time = 0.0;
-    push("correlation time 0", &o, &init, imu.clone(), ms.clone());
+    push("correlation time 0", &o, &init, imu.to_vec(), ms.to_vec());
     let mut o = opts.clone();
     o.selection = StateSelection::FULL;
     o.lever_arm_sigma = f64::NAN;
-    push("NaN lever-arm σ", &o, &init, imu.clone(), ms.clone());
+    push("NaN lever-arm σ", &o, &init, imu.to_vec(), ms.to_vec());
     push(
         "measurements outside the IMU data",
         &opts,
         &init,
-        imu.clone(),
+        imu.to_vec(),
         vec![
             Measurement::ZeroVelocity {
                 time: -5.0,
@@ -1141,7 +1193,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
         "several measurements in one IMU interval",
         &opts,
         &init,
-        imu.clone(),
+        imu.to_vec(),
         (1..5)
             .map(|k| Measurement::ZeroVelocity {
                 time: 0.005 + 0.0001 * k as f64,
@@ -1149,18 +1201,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
             })
             .collect(),
     );
-    for (name, o, i, imu, ms) in &hostile {
-        let r = run_guarded(name, o, i, imu, ms);
-        println!(
-            "{name}: {:?}",
-            r.map(|p| (p.states.len(), p.updates.len(), p.outside_imu))
-        );
-    }
-    // Of these, the outside measurements are counted, the in-interval ones each get an epoch.
-    let p = run_guarded("outside", &opts, &init, imu, &hostile[12].4).unwrap();
-    assert_eq!((p.updates.len(), p.outside_imu), (0, 3));
-    let p = run_guarded("in one interval", &opts, &init, imu, &hostile[13].4).unwrap();
-    assert_eq!((p.updates.len(), p.states.len()), (4, imu.len() + 4));
+    hostile
 }
 
 /// Non-finite times and intervals that `check_inputs` lets through today (see the report):

@@ -167,7 +167,56 @@ pub fn pm_to_network(
 ) -> Result<PmNetwork, IoError> {
     let ef = options.export_file.as_str();
     let cf = options.control_file.as_str();
+    let (camera, pitch) = pm_camera(export, options)?;
+    let control_by_id = control_points_by_id(export, control, ef, cf)?;
+    let object_by_id = object_points_by_id(export, ef)?;
 
+    // Frame offset.
+    let (frame_offset, frame_offset_range) = match options.frame_offset {
+        Some(o) if finite3(o) => (o, [0.0; 3]),
+        Some(o) => return Err(invalid(ef, "frame_offset", format!("not finite: {o:?}"))),
+        None => estimate_offset(export, &control_by_id, &object_by_id, options)?,
+    };
+    let to_map = |pos: [f64; 3]| {
+        Point3::new(
+            pos[0] - frame_offset[0],
+            pos[1] - frame_offset[1],
+            pos[2] - frame_offset[2],
+        )
+    };
+
+    let (images, image_index) = pm_images(export, to_map, ef)?;
+    let mut network = Network {
+        cameras: vec![camera],
+        images,
+        ..Network::default()
+    };
+    let (point_index, marked_point) = add_marked_points(
+        &mut network,
+        export,
+        &PointSources {
+            object_by_id: &object_by_id,
+            control_by_id: &control_by_id,
+            image_index: &image_index,
+        },
+        to_map,
+        pitch,
+        options,
+    )?;
+    Ok(PmNetwork {
+        network,
+        frame_offset,
+        frame_offset_range,
+        image_index,
+        point_index,
+        marked_point,
+    })
+}
+
+/// The export's camera in `ba`'s model (one camera, [`Affinity::Additive`]) and the pixel
+/// pitch `[format width / image width, format height / image height]` (mm/px).
+fn pm_camera(export: &PmExport, options: &PmNetworkOptions) -> Result<(Camera, [f64; 2]), IoError> {
+    let ef = options.export_file.as_str();
     // Camera.
     let [width_px, height_px] = export.image_size_px.ok_or_else(|| {
         at_line(
@@ -220,7 +269,24 @@ pub fn pm_to_network(
         ));
     }
 
-    // Control points by id.
+    let camera = Camera {
+        name: "camera".into(),
+        iop,
+        estimate: options.estimate,
+        pixel_mm: pitch,
+        affinity: Affinity::Additive,
+    };
+    Ok((camera, pitch))
+}
+
+/// The control file's points by id, each finite and listed once; every control point of the
+/// export must be among them.
+fn control_points_by_id<'c>(
+    export: &PmExport,
+    control: &'c [ControlPoint],
+    ef: &str,
+    cf: &str,
+) -> Result<BTreeMap<u64, &'c ControlPoint>, IoError> {
     let mut control_by_id: BTreeMap<u64, &ControlPoint> = BTreeMap::new();
     for p in control {
         if !finite3(p.pos) {
@@ -257,8 +323,15 @@ pub fn pm_to_network(
         }
     }
 
-    // Object points by id (the first of a repeated id, as the export lists control points once
-    // more among the object points).
+    Ok(control_by_id)
+}
+
+/// The export's object points by id, each finite; the first of a repeated id is kept (the
+/// export lists control points once more among the object points).
+fn object_points_by_id<'e>(
+    export: &'e PmExport,
+    ef: &str,
+) -> Result<BTreeMap<u64, &'e crate::photomodeler::PmPoint>, IoError> {
     let mut object_by_id = BTreeMap::new();
     for p in &export.object_points {
         if !finite3(p.pos) {
@@ -272,32 +345,17 @@ pub fn pm_to_network(
         object_by_id.entry(p.id).or_insert(p);
     }
 
-    // Frame offset.
-    let (frame_offset, frame_offset_range) = match options.frame_offset {
-        Some(o) if finite3(o) => (o, [0.0; 3]),
-        Some(o) => return Err(invalid(ef, "frame_offset", format!("not finite: {o:?}"))),
-        None => estimate_offset(export, &control_by_id, &object_by_id, options)?,
-    };
-    let to_map = |pos: [f64; 3]| {
-        Point3::new(
-            pos[0] - frame_offset[0],
-            pos[1] - frame_offset[1],
-            pos[2] - frame_offset[2],
-        )
-    };
+    Ok(object_by_id)
+}
 
-    let mut network = Network {
-        cameras: vec![Camera {
-            name: "camera".into(),
-            iop,
-            estimate: options.estimate,
-            pixel_mm: pitch,
-            affinity: Affinity::Additive,
-        }],
-        ..Network::default()
-    };
-
-    // Images.
+/// The export's images with their exterior orientation in the map frame (ω, φ, κ in degrees →
+/// `rot_cam_from_map`; the centre through `to_map`), and photo number → index.
+fn pm_images(
+    export: &PmExport,
+    to_map: impl Fn([f64; 3]) -> Point3<f64>,
+    ef: &str,
+) -> Result<(Vec<Image>, BTreeMap<u64, usize>), IoError> {
+    let mut images = Vec::with_capacity(export.images.len());
     let mut image_index = BTreeMap::new();
     for im in &export.images {
         let eo = &im.eo;
@@ -322,8 +380,8 @@ pub fn pm_to_network(
             .next()
             .unwrap_or(&im.name)
             .to_string();
-        image_index.insert(im.photo, network.images.len());
-        network.images.push(Image {
+        image_index.insert(im.photo, images.len());
+        images.push(Image {
             name,
             camera: 0,
             rot_cam_from_map: UnitQuaternion::from_rotation_matrix(
@@ -333,7 +391,34 @@ pub fn pm_to_network(
         });
     }
 
-    // Observations, creating the object points in order of first observation.
+    Ok((images, image_index))
+}
+
+/// Where the object points of the marked points come from, and the images by photo number.
+struct PointSources<'a, 'e, 'c> {
+    object_by_id: &'a BTreeMap<u64, &'e crate::photomodeler::PmPoint>,
+    control_by_id: &'a BTreeMap<u64, &'c ControlPoint>,
+    image_index: &'a BTreeMap<u64, usize>,
+}
+
+/// One observation per marked point (σ in mm from the export's or the given σ in px), creating
+/// the object points in order of first observation; returns point id → index and, per
+/// observation, its index in `export.marked_points`.
+fn add_marked_points(
+    network: &mut Network,
+    export: &PmExport,
+    sources: &PointSources<'_, '_, '_>,
+    to_map: impl Fn([f64; 3]) -> Point3<f64> + Copy,
+    pitch: [f64; 2],
+    options: &PmNetworkOptions,
+) -> Result<(BTreeMap<u64, usize>, Vec<usize>), IoError> {
+    let ef = options.export_file.as_str();
+    let cf = options.control_file.as_str();
+    let PointSources {
+        object_by_id,
+        control_by_id,
+        image_index,
+    } = *sources;
     let mut point_index: BTreeMap<u64, usize> = BTreeMap::new();
     let mut seen: BTreeMap<(u64, u64), usize> = BTreeMap::new();
     let mut marked_point = Vec::with_capacity(export.marked_points.len());
@@ -415,14 +500,7 @@ pub fn pm_to_network(
         });
         marked_point.push(k);
     }
-    Ok(PmNetwork {
-        network,
-        frame_offset,
-        frame_offset_range,
-        image_index,
-        point_index,
-        marked_point,
-    })
+    Ok((point_index, marked_point))
 }
 
 /// The object point `id` of the export (tie or control) in the map frame.
