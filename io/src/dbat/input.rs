@@ -228,18 +228,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
         for source in &mut sources[first_source..] {
             source.filters = filters.clone();
         }
-        let mut seen: HashMap<u64, (usize, usize)> = HashMap::new();
-        for p in &points {
-            if let Some((source, line)) = seen.insert(p.id, (p.source, p.line)) {
-                let name = |s: usize| sources[s].path.display().to_string();
-                return Err(parse_error(
-                    &name(p.source),
-                    p.line,
-                    "id",
-                    format!("duplicate id {} (first at {}:{line})", p.id, name(source)),
-                ));
-            }
-        }
+        check_unique_ids(&points, |p| Some((p.id, p.source, p.line)), sources)?;
         Ok(points)
     }
 
@@ -267,18 +256,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
         if !elements(node).any(|c| tag(c) == "file") {
             return Err(self.error(node, element_path(node), "`<images>` names no `<file>`"));
         }
-        let mut seen: HashMap<u64, (usize, usize)> = HashMap::new();
-        for i in &all {
-            if let Some((source, line)) = seen.insert(i.id, (i.source, i.line)) {
-                let name = |s: usize| sources[s].path.display().to_string();
-                return Err(parse_error(
-                    &name(i.source),
-                    i.line,
-                    "id",
-                    format!("duplicate id {} (first at {}:{line})", i.id, name(source)),
-                ));
-            }
-        }
+        check_unique_ids(&all, |i| Some((i.id, i.source, i.line)), sources)?;
         Ok(all)
     }
 
@@ -395,19 +373,30 @@ impl<'a, 'input> Ctx<'a, 'input> {
         if !any_file {
             return Err(self.error(node, element_path(node), "`<prior_eo>` names no `<file>`"));
         }
-        let mut seen: HashMap<u64, (usize, usize)> = HashMap::new();
-        for e in &all {
-            let Some(id) = e.id else { continue };
-            if let Some((source, line)) = seen.insert(id, (e.source, e.line)) {
-                let name = |s: usize| sources[s].path.display().to_string();
-                return Err(parse_error(
-                    &name(e.source),
-                    e.line,
-                    "id",
-                    format!("duplicate id {id} (first at {}:{line})", name(source)),
-                ));
-            }
-        }
+        check_unique_ids(&all, |e| e.id.map(|id| (id, e.source, e.line)), sources)?;
         Ok((all, unit))
     }
+}
+
+/// Duplicate ids across the files of one section: `key` gives a record's (id, source, line), or
+/// `None` for a record without id. The error names the second record's file and line and the
+/// first's.
+fn check_unique_ids<T>(
+    items: &[T],
+    key: impl Fn(&T) -> Option<(u64, usize, usize)>,
+    sources: &[SourceFile],
+) -> Result<(), IoError> {
+    let mut seen: HashMap<u64, (usize, usize)> = HashMap::new();
+    for (id, item_source, item_line) in items.iter().filter_map(key) {
+        if let Some((source, line)) = seen.insert(id, (item_source, item_line)) {
+            let name = |s: usize| sources[s].path.display().to_string();
+            return Err(parse_error(
+                &name(item_source),
+                item_line,
+                "id",
+                format!("duplicate id {id} (first at {}:{line})", name(source)),
+            ));
+        }
+    }
+    Ok(())
 }
