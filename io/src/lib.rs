@@ -59,6 +59,7 @@ pub mod target_range_file;
 mod test_support;
 mod text;
 pub mod user_crs;
+mod xml;
 
 pub use error::IoError;
 
