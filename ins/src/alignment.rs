@@ -10,18 +10,22 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
+use crate::error::InsError;
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::mechanization::ImuIncrement;
 
-/// Why an alignment is not possible.
+/// Why an alignment is not possible (the detail of [`InsError::Alignment`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AlignmentError {
     #[error("no IMU increments to average")]
     NoData,
+    /// The mean specific force `|f^b|` (m/s², the field) is more than 5 % from normal gravity.
     #[error("the mean specific force ({0:.3} m/s²) is far from gravity: the IMU is not at rest")]
     NotStationary(f64),
+    /// The latitude (degrees, the field) is beyond ±89°.
     #[error("the Earth rate is nearly vertical here (latitude {0:.2}°): no gyrocompassing")]
     NearPole(f64),
+    /// The horizontal speed (m/s) is below the caller's minimum (m/s).
     #[error("speed {speed:.2} m/s is below {min:.2} m/s: no heading from the velocity")]
     TooSlow { speed: f64, min: f64 },
 }
@@ -39,10 +43,10 @@ pub fn coarse_alignment(
     ellipsoid: &Ellipsoid,
     position: &Geodetic,
     increments: &[ImuIncrement],
-) -> Result<UnitQuaternion<f64>, AlignmentError> {
+) -> Result<UnitQuaternion<f64>, InsError> {
     let duration: f64 = increments.iter().map(|i| i.dt).sum();
     if increments.is_empty() || duration <= 0.0 {
-        return Err(AlignmentError::NoData);
+        return Err(AlignmentError::NoData.into());
     }
     let f_b = increments.iter().fold(Vector3::zeros(), |s, i| s + i.dvel) / duration;
     let w_b = increments
@@ -51,10 +55,10 @@ pub fn coarse_alignment(
         / duration;
     let g = ellipsoid.normal_gravity(position.lat, position.height);
     if (f_b.norm() - g).abs() > 0.05 * g {
-        return Err(AlignmentError::NotStationary(f_b.norm()));
+        return Err(AlignmentError::NotStationary(f_b.norm()).into());
     }
     if position.lat.abs() > 89f64.to_radians() {
-        return Err(AlignmentError::NearPole(position.lat.to_degrees()));
+        return Err(AlignmentError::NearPole(position.lat.to_degrees()).into());
     }
     let up_n = Vector3::new(0.0, 0.0, -g);
     let wie_n = ellipsoid.earth_rate_in_ned(position.lat);
@@ -66,16 +70,14 @@ pub fn coarse_alignment(
 }
 
 /// Heading (rad, from north, clockwise) of a velocity over ground of at least `min_speed`.
-pub fn heading_from_velocity(
-    vel_in_ned: &Vector3<f64>,
-    min_speed: f64,
-) -> Result<f64, AlignmentError> {
+pub fn heading_from_velocity(vel_in_ned: &Vector3<f64>, min_speed: f64) -> Result<f64, InsError> {
     let speed = vel_in_ned.x.hypot(vel_in_ned.y);
     if speed < min_speed {
         return Err(AlignmentError::TooSlow {
             speed,
             min: min_speed,
-        });
+        }
+        .into());
     }
     Ok(vel_in_ned.y.atan2(vel_in_ned.x))
 }
@@ -119,7 +121,10 @@ mod tests {
     fn errors_and_heading_from_velocity() {
         let e = Ellipsoid::WGS84;
         let pos = Geodetic::from_degrees(30.0, 0.0, 0.0);
-        assert_eq!(coarse_alignment(&e, &pos, &[]), Err(AlignmentError::NoData));
+        assert_eq!(
+            coarse_alignment(&e, &pos, &[]),
+            Err(AlignmentError::NoData.into())
+        );
         let moving = ImuIncrement {
             time: 0.0,
             dt: 1.0,
@@ -128,13 +133,13 @@ mod tests {
         };
         assert!(matches!(
             coarse_alignment(&e, &pos, &[moving]),
-            Err(AlignmentError::NotStationary(_))
+            Err(InsError::Alignment(AlignmentError::NotStationary(_)))
         ));
         let h = heading_from_velocity(&Vector3::new(-10.0, -10.0, 1.0), 1.0).unwrap();
         assert!((h.to_degrees() + 135.0).abs() < 1e-12);
         assert!(matches!(
             heading_from_velocity(&Vector3::new(0.1, 0.0, 0.0), 1.0),
-            Err(AlignmentError::TooSlow { .. })
+            Err(InsError::Alignment(AlignmentError::TooSlow { .. }))
         ));
     }
 }

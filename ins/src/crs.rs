@@ -34,6 +34,7 @@
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
+use crate::error::InsError;
 use crate::geodesy::{rot_ecef_from_enu, Geodetic, LocalFrame};
 use crate::tmerc::TransverseMercator;
 
@@ -56,7 +57,7 @@ pub enum Crs {
     Utm { zone: u8, north: bool },
 }
 
-/// Why a CRS name or a coordinate cannot be converted.
+/// Why a CRS name or a coordinate cannot be converted (the detail of [`InsError::Crs`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CrsError {
     #[error("unknown coordinate system `{name}`: known are enu, geodetic, ecef, utm:ZONE[N|S] (e.g. utm:17N)")]
@@ -80,11 +81,11 @@ pub enum CrsError {
 }
 
 impl std::str::FromStr for Crs {
-    type Err = CrsError;
+    type Err = InsError;
 
     /// `enu` (also `map`), `geodetic` (also `llh`), `ecef`, `utm:ZONE[N|S]` (zone 1–60,
     /// hemisphere N by default; `utm17n` and `utm:17 N` are accepted too). Case-insensitive.
-    fn from_str(text: &str) -> Result<Self, CrsError> {
+    fn from_str(text: &str) -> Result<Self, InsError> {
         let name = text.trim().to_ascii_lowercase();
         match name.as_str() {
             "enu" | "map" => return Ok(Crs::Enu),
@@ -95,7 +96,8 @@ impl std::str::FromStr for Crs {
         let Some(rest) = name.strip_prefix("utm") else {
             return Err(CrsError::UnknownName {
                 name: text.to_string(),
-            });
+            }
+            .into());
         };
         let zone_text = rest.trim_start_matches(':').trim();
         let bad = || CrsError::BadZone {
@@ -106,15 +108,15 @@ impl std::str::FromStr for Crs {
             Some('n') => (&zone_text[..zone_text.len() - 1], true),
             Some('s') => (&zone_text[..zone_text.len() - 1], false),
             Some(_) => (zone_text, true),
-            None => return Err(bad()),
+            None => return Err(bad().into()),
         };
         let digits = digits.trim();
         if digits.is_empty() || !digits.chars().all(|c| c.is_ascii_digit()) {
-            return Err(bad());
+            return Err(bad().into());
         }
         match digits.parse::<u8>() {
             Ok(zone) if (1..=60).contains(&zone) => Ok(Crs::Utm { zone, north }),
-            _ => Err(bad()),
+            _ => Err(bad().into()),
         }
     }
 }
@@ -200,7 +202,7 @@ impl Crs {
     }
 
     /// User coordinates → map frame `frame` (see the module doc).
-    pub fn to_map(&self, frame: &LocalFrame, c: [f64; 3]) -> Result<Point3<f64>, CrsError> {
+    pub fn to_map(&self, frame: &LocalFrame, c: [f64; 3]) -> Result<Point3<f64>, InsError> {
         let g = self.geodetic_of(frame, c)?;
         Ok(match (self, g) {
             (Crs::Enu, _) => Point3::from(c),
@@ -239,7 +241,7 @@ impl Crs {
         &self,
         frame: &LocalFrame,
         c: [f64; 3],
-    ) -> Result<Matrix3<f64>, CrsError> {
+    ) -> Result<Matrix3<f64>, InsError> {
         let r_me = frame.rot_ecef_from_enu().transpose();
         let g = self.geodetic_of(frame, c)?;
         let local = |g: &Geodetic| r_me * rot_ecef_from_enu(g.lat, g.lon);
@@ -284,7 +286,7 @@ impl Crs {
         frame: &LocalFrame,
         c: [f64; 3],
         sigma: [f64; 3],
-    ) -> Result<Matrix3<f64>, CrsError> {
+    ) -> Result<Matrix3<f64>, InsError> {
         let j = self.jacobian_map_from_user(frame, c)?;
         let d = Matrix3::from_diagonal(&Vector3::from(sigma).map(|s| s * s));
         Ok(j * d * j.transpose())
@@ -297,7 +299,7 @@ impl Crs {
         frame: &LocalFrame,
         p: &Point3<f64>,
         cov_in_map: &Matrix3<f64>,
-    ) -> Result<[f64; 3], CrsError> {
+    ) -> Result<[f64; 3], InsError> {
         let c = self.from_map(frame, p);
         let j = self.jacobian_map_from_user(frame, c)?;
         let inv = j.try_inverse().unwrap_or_else(Matrix3::identity);
@@ -339,7 +341,10 @@ mod tests {
             "utm:0N", "utm:61N", "utm:", "utm:17X", "utm:-3N", "utm:1.5N",
         ] {
             let e = bad.parse::<Crs>().unwrap_err();
-            assert!(matches!(e, CrsError::BadZone { .. }), "{bad}: {e}");
+            assert!(
+                matches!(e, InsError::Crs(CrsError::BadZone { .. })),
+                "{bad}: {e}"
+            );
             assert!(e.to_string().contains("1–60"), "{e}");
         }
         let e = "wgs84".parse::<Crs>().unwrap_err().to_string();
@@ -374,11 +379,11 @@ mod tests {
         let g = Crs::Geodetic;
         assert!(matches!(
             g.to_map(&f, [91.0, 0.0, 0.0]),
-            Err(CrsError::LatitudeOutOfRange { .. })
+            Err(InsError::Crs(CrsError::LatitudeOutOfRange { .. }))
         ));
         assert!(matches!(
             g.to_map(&f, [f64::NAN, 0.0, 0.0]),
-            Err(CrsError::NotFinite { index: 0, .. })
+            Err(InsError::Crs(CrsError::NotFinite { index: 0, .. }))
         ));
         let utm = Crs::Utm {
             zone: 17,
@@ -386,7 +391,7 @@ mod tests {
         };
         assert!(matches!(
             utm.to_map(&f, [9.0e6, 4.4e6, 0.0]),
-            Err(CrsError::EastingOutOfRange { .. })
+            Err(InsError::Crs(CrsError::EastingOutOfRange { .. }))
         ));
     }
 

@@ -16,6 +16,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
 
+use crate::error::InsError;
 use crate::error_state::{
     discretize, dynamics, DynamicsInputs, GravityNoise, ImuNoise, StateLayout, StateSelection,
     Transition,
@@ -261,9 +262,11 @@ pub struct ForwardPass {
     pub final_covariance: DMatrix<f64>,
 }
 
-/// Why the filter cannot run.
+/// Why the filter cannot run (the detail of [`InsError::Integration`]). Times are GPS
+/// seconds, indices 0-based into the slices given to [`run_forward`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IntegrationError {
+    /// Fewer than two IMU increments (the field: how many).
     #[error("need at least two IMU increments, got {0}")]
     TooFewIncrements(usize),
     #[error("IMU increment {index} (t = {time:.6} s) does not advance time")]
@@ -275,9 +278,33 @@ pub enum IntegrationError {
     #[error("the initial state is at t = {state:.6} s but the IMU data start at {imu:.6} s")]
     InitialTime { state: f64, imu: f64 },
     #[error("non-finite value in {0}")]
-    NotFinite(String),
+    NotFinite(NotFiniteValue),
+    /// A Kalman step of the filter failed.
     #[error("filter: {0}")]
     Kalman(#[from] KalmanError),
+}
+
+/// Which value of [`IntegrationError::NotFinite`] is NaN or infinite.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum NotFiniteValue {
+    /// An increment, its `dt` or its time (index and time in s).
+    #[error("IMU increment {index} (t = {time:.6} s)")]
+    ImuIncrement { index: usize, time: f64 },
+    /// The time of a measurement (its index).
+    #[error("the time of measurement {index}")]
+    MeasurementTime { index: usize },
+    /// The error-state correction of an update at `time` (s).
+    #[error("the correction at t = {time:.6} s")]
+    Correction { time: f64 },
+}
+
+/// The error of a Kalman step inside the filter (`filter: <the step's message>`); any other
+/// error passes through.
+fn in_filter(e: InsError) -> InsError {
+    match e {
+        InsError::Kalman(k) => IntegrationError::Kalman(k).into(),
+        other => other,
+    }
 }
 
 /// Sums of the quantities `F` depends on over one propagation step.
@@ -518,7 +545,7 @@ impl<'a> Filter<'a> {
     }
 
     /// One update at the current epoch, fed back into the nominal state.
-    fn update(&mut self, m: &Measurement) -> Result<Option<DVector<f64>>, IntegrationError> {
+    fn update(&mut self, m: &Measurement) -> Result<Option<DVector<f64>>, InsError> {
         let (z, h, r) = self.model(m);
         let gate = if self.opts.chi2_gate {
             CHI2_999[2]
@@ -526,12 +553,15 @@ impl<'a> Filter<'a> {
             f64::INFINITY
         };
         self.kf.x.fill(0.0);
-        let out = self.kf.update(
-            &DVector::from_column_slice(z.as_slice()),
-            &h,
-            &DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice())),
-            gate,
-        )?;
+        let out = self
+            .kf
+            .update(
+                &DVector::from_column_slice(z.as_slice()),
+                &h,
+                &DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice())),
+                gate,
+            )
+            .map_err(in_filter)?;
         self.pass.updates.push(UpdateRecord {
             time: m.time(),
             kind: m.kind(),
@@ -544,10 +574,9 @@ impl<'a> Filter<'a> {
         }
         let dx = std::mem::replace(&mut self.kf.x, DVector::zeros(self.layout.dim));
         if dx.iter().any(|v| !v.is_finite()) {
-            return Err(IntegrationError::NotFinite(format!(
-                "the correction at t = {:.6} s",
-                m.time()
-            )));
+            return Err(
+                IntegrationError::NotFinite(NotFiniteValue::Correction { time: m.time() }).into(),
+            );
         }
         self.feed_back(&dx);
         Ok(Some(dx))
@@ -576,7 +605,7 @@ impl<'a> Filter<'a> {
 
     /// Propagates to the current time, applies all measurements `ms` (at this epoch) and keeps
     /// the epoch for the smoother.
-    fn epoch_with_updates(&mut self, ms: &[Measurement]) -> Result<(), IntegrationError> {
+    fn epoch_with_updates(&mut self, ms: &[Measurement]) -> Result<(), InsError> {
         self.propagate();
         let predicted = self.kf.p.clone();
         let mut total: Option<DVector<f64>> = None;
@@ -627,7 +656,7 @@ fn check_inputs(
         i.dt.is_finite() && i.dtheta.iter().chain(i.dvel.iter()).all(|v| v.is_finite())
     };
     let not_finite = |index: usize, time: f64| {
-        IntegrationError::NotFinite(format!("IMU increment {index} (t = {time:.6} s)"))
+        IntegrationError::NotFinite(NotFiniteValue::ImuIncrement { index, time })
     };
     if !imu[0].time.is_finite() {
         return Err(IntegrationError::ImuTimeNotIncreasing {
@@ -661,9 +690,9 @@ fn check_inputs(
         let time = m.time();
         // A NaN time passes the order check below and stalls the measurement cursor.
         if !time.is_finite() {
-            return Err(IntegrationError::NotFinite(format!(
-                "the time of measurement {index}"
-            )));
+            return Err(IntegrationError::NotFinite(
+                NotFiniteValue::MeasurementTime { index },
+            ));
         }
         if index > 0 && time < measurements[index - 1].time() {
             return Err(IntegrationError::MeasurementsNotSorted { index, time });
@@ -688,14 +717,15 @@ pub fn run_forward(
     init: &InitialState,
     imu: &[ImuIncrement],
     measurements: &[Measurement],
-) -> Result<ForwardPass, IntegrationError> {
+) -> Result<ForwardPass, InsError> {
     check_inputs(imu, measurements)?;
     let offset = (init.state.time - imu[0].time).abs();
     if offset.is_nan() || offset > EPOCH_TOLERANCE {
         return Err(IntegrationError::InitialTime {
             state: init.state.time,
             imu: imu[0].time,
-        });
+        }
+        .into());
     }
     let mut filter = Filter::new(opts, init);
     let end = imu[imu.len() - 1].time;

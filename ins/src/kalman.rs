@@ -11,6 +11,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::error::InsError;
+
 /// What an update did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UpdateOutcome {
@@ -20,11 +22,32 @@ pub struct UpdateOutcome {
     pub accepted: bool,
 }
 
-/// Why a filter step could not be done.
+/// Why a filter step could not be done (the detail of [`InsError::Kalman`]). Shapes are
+/// `(rows, columns)`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KalmanError {
-    #[error("dimension mismatch: {0}")]
-    Dimension(String),
+    /// [`KalmanFilter::new`]: the covariance `P` is not `n × n` for a state `x` of `n`.
+    #[error("dimension mismatch: state {state} but covariance {rows}×{cols}")]
+    CovarianceDimension {
+        state: usize,
+        rows: usize,
+        cols: usize,
+    },
+    /// [`KalmanFilter::predict`]: `Φ` or `Q` is not `n × n`.
+    #[error("dimension mismatch: Φ {phi:?} and Q {q:?} for a state of {state}")]
+    PredictDimension {
+        phi: (usize, usize),
+        q: (usize, usize),
+        state: usize,
+    },
+    /// [`KalmanFilter::update`]: `H` is not `m × n` or `R` not `m × m` for `z` of `m`.
+    #[error("dimension mismatch: z {z}, H {h:?}, R {r:?} for a state of {state}")]
+    UpdateDimension {
+        z: usize,
+        h: (usize, usize),
+        r: (usize, usize),
+        state: usize,
+    },
     #[error("the innovation covariance is singular")]
     SingularInnovation,
 }
@@ -41,27 +64,28 @@ pub struct KalmanFilter {
 pub const CHI2_999: [f64; 6] = [10.828, 13.816, 16.266, 18.467, 20.515, 22.458];
 
 impl KalmanFilter {
-    pub fn new(x: DVector<f64>, p: DMatrix<f64>) -> Result<Self, KalmanError> {
+    pub fn new(x: DVector<f64>, p: DMatrix<f64>) -> Result<Self, InsError> {
         if p.nrows() != x.len() || p.ncols() != x.len() {
-            return Err(KalmanError::Dimension(format!(
-                "state {} but covariance {}×{}",
-                x.len(),
-                p.nrows(),
-                p.ncols()
-            )));
+            return Err(KalmanError::CovarianceDimension {
+                state: x.len(),
+                rows: p.nrows(),
+                cols: p.ncols(),
+            }
+            .into());
         }
         Ok(Self { x, p })
     }
 
     /// `x ← Φx`, `P ← ΦPΦᵀ + Q`.
-    pub fn predict(&mut self, phi: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<(), KalmanError> {
+    pub fn predict(&mut self, phi: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<(), InsError> {
         let n = self.x.len();
         if phi.shape() != (n, n) || q.shape() != (n, n) {
-            return Err(KalmanError::Dimension(format!(
-                "Φ {:?} and Q {:?} for a state of {n}",
-                phi.shape(),
-                q.shape()
-            )));
+            return Err(KalmanError::PredictDimension {
+                phi: phi.shape(),
+                q: q.shape(),
+                state: n,
+            }
+            .into());
         }
         self.x = phi * &self.x;
         self.p = phi * &self.p * phi.transpose() + q;
@@ -77,14 +101,16 @@ impl KalmanFilter {
         h: &DMatrix<f64>,
         r: &DMatrix<f64>,
         gate: f64,
-    ) -> Result<UpdateOutcome, KalmanError> {
+    ) -> Result<UpdateOutcome, InsError> {
         let (m, n) = (z.len(), self.x.len());
         if h.shape() != (m, n) || r.shape() != (m, m) {
-            return Err(KalmanError::Dimension(format!(
-                "z {m}, H {:?}, R {:?} for a state of {n}",
-                h.shape(),
-                r.shape()
-            )));
+            return Err(KalmanError::UpdateDimension {
+                z: m,
+                h: h.shape(),
+                r: r.shape(),
+                state: n,
+            }
+            .into());
         }
         let innovation = z - h * &self.x;
         let s = h * &self.p * h.transpose() + r;
@@ -132,7 +158,7 @@ pub fn rts_step(
     next_transition: &DMatrix<f64>,
     next_difference: &DVector<f64>,
     next_smoothed_p: &DMatrix<f64>,
-) -> Result<(DVector<f64>, DMatrix<f64>), KalmanError> {
+) -> Result<(DVector<f64>, DMatrix<f64>), InsError> {
     // P⁻ Gᵀ = Φ P⁺ (P⁻, P⁺ symmetric).
     let chol = next_predicted_p
         .clone()
@@ -147,7 +173,7 @@ pub fn rts_step(
 /// The fixed-interval Rauch–Tung–Striebel smoother over an open-loop forward pass:
 /// `x_k^s = x_k⁺ + G_k (x_{k+1}^s − x_{k+1}⁻)` with [`rts_step`]. Returns the smoothed states,
 /// first to last.
-pub fn rts_smooth(forward: &[ForwardEpoch]) -> Result<Vec<KalmanFilter>, KalmanError> {
+pub fn rts_smooth(forward: &[ForwardEpoch]) -> Result<Vec<KalmanFilter>, InsError> {
     let Some(last) = forward.last() else {
         return Ok(Vec::new());
     };
@@ -174,6 +200,42 @@ pub fn rts_smooth(forward: &[ForwardEpoch]) -> Result<Vec<KalmanFilter>, KalmanE
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Mismatched shapes are refused with the shapes in the message.
+    #[test]
+    fn dimension_errors_name_the_shapes() {
+        let e = KalmanFilter::new(DVector::zeros(2), DMatrix::zeros(3, 2)).unwrap_err();
+        assert_eq!(
+            e,
+            InsError::Kalman(KalmanError::CovarianceDimension {
+                state: 2,
+                rows: 3,
+                cols: 2
+            })
+        );
+        assert_eq!(
+            e.to_string(),
+            "dimension mismatch: state 2 but covariance 3×2"
+        );
+        let mut kf = KalmanFilter::new(DVector::zeros(2), DMatrix::identity(2, 2)).unwrap();
+        let e = kf
+            .predict(&DMatrix::identity(2, 2), &DMatrix::zeros(1, 1))
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "dimension mismatch: Φ (2, 2) and Q (1, 1) for a state of 2"
+        );
+        let (z, h, r) = (
+            DVector::zeros(1),
+            DMatrix::zeros(1, 3),
+            DMatrix::zeros(1, 1),
+        );
+        let e = kf.update(&z, &h, &r, f64::INFINITY).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "dimension mismatch: z 1, H (1, 3), R (1, 1) for a state of 2"
+        );
+    }
 
     /// A constant-velocity track observed in position: the filter's covariance matches the
     /// closed-form least-squares one, and an outlier is refused by the gate.

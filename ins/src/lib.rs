@@ -16,7 +16,9 @@
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
 //! * [`sampling`] — `NavSample` at any time (e.g. camera exposures);
 //! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother;
-//! * [`sensors`] — IMU errors by grade and GNSS fixes for simulation (seeded).
+//! * [`sensors`] — IMU errors by grade and GNSS fixes for simulation (seeded);
+//! * [`error`] — [`InsError`], the one error of every public function here, with the
+//!   modules' detail enums attached.
 //!
 //! * [`error_state`] — the AIMS error state (seed eq. 5, Appendix A): layout, `F`, `Φ`, `Q`;
 //! * [`integration`] — the GNSS/INS forward filter (closed loop, lever arm, ZUPT, χ² gate);
@@ -31,6 +33,7 @@
 
 pub mod alignment;
 pub mod crs;
+pub mod error;
 pub mod error_state;
 pub mod euler;
 pub mod geodesy;
@@ -47,6 +50,7 @@ pub mod zupt;
 
 pub use alignment::{coarse_alignment, heading_from_velocity, AlignmentError};
 pub use crs::{Crs, CrsError};
+pub use error::InsError;
 pub use euler::{
     omega_phi_kappa_from_rot, roll_pitch_heading_from_rot_nav_from_body, rot_from_omega_phi_kappa,
     rot_nav_from_body_from_roll_pitch_heading,

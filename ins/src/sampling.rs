@@ -13,6 +13,7 @@
 
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 
+use crate::error::InsError;
 use crate::geodesy::{Ellipsoid, Geodetic, LocalFrame};
 use crate::rotation::{right_jacobian_inv_so3, right_jacobian_so3};
 
@@ -91,7 +92,7 @@ impl NavSample {
     }
 }
 
-/// Why a trajectory cannot be sampled at a time.
+/// Why a trajectory cannot be sampled at a time (the detail of [`InsError::Sampling`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SamplingError {
     #[error("time {time:.6} s is outside the trajectory [{start:.6}, {end:.6}] s")]
@@ -136,9 +137,9 @@ impl Trajectory {
         ellipsoid: Ellipsoid,
         samples: Vec<NavSample>,
         max_gap: f64,
-    ) -> Result<Self, SamplingError> {
+    ) -> Result<Self, InsError> {
         if let Some(index) = (1..samples.len()).find(|&k| samples[k].time <= samples[k - 1].time) {
-            return Err(SamplingError::NotIncreasing { index });
+            return Err(SamplingError::NotIncreasing { index }.into());
         }
         Ok(Self {
             ellipsoid,
@@ -148,7 +149,7 @@ impl Trajectory {
     }
 
     /// The interpolated sample at `time` (see the module doc).
-    pub fn sample_at(&self, time: f64) -> Result<NavSample, SamplingError> {
+    pub fn sample_at(&self, time: f64) -> Result<NavSample, InsError> {
         let (first, last) = match (self.samples.first(), self.samples.last()) {
             (Some(f), Some(l)) => (f, l),
             _ => {
@@ -156,7 +157,8 @@ impl Trajectory {
                     time,
                     start: f64::NAN,
                     end: f64::NAN,
-                })
+                }
+                .into())
             }
         };
         if !(time >= first.time && time <= last.time) {
@@ -164,7 +166,8 @@ impl Trajectory {
                 time,
                 start: first.time,
                 end: last.time,
-            });
+            }
+            .into());
         }
         let k = self
             .samples
@@ -180,7 +183,8 @@ impl Trajectory {
                 time,
                 gap: h,
                 max: self.max_gap,
-            });
+            }
+            .into());
         }
         let tau = (time - a.time) / h;
         let (w, dw) = hermite(tau);
@@ -324,17 +328,19 @@ mod tests {
         assert!(traj.sample_at(0.5).is_ok());
         assert!(matches!(
             traj.sample_at(-0.1),
-            Err(SamplingError::OutsideTrajectory { .. })
+            Err(InsError::Sampling(SamplingError::OutsideTrajectory { .. }))
         ));
         assert!(matches!(
             traj.sample_at(3.0),
-            Err(SamplingError::Gap { .. })
+            Err(InsError::Sampling(SamplingError::Gap { .. }))
         ));
         let e = traj.sample_at(3.0).unwrap_err().to_string();
         assert!(e.contains("gap of 4.000 s"), "{e}");
         assert!(matches!(
             Trajectory::new(Ellipsoid::WGS84, vec![s(1.0), s(1.0)], 1.0),
-            Err(SamplingError::NotIncreasing { index: 1 })
+            Err(InsError::Sampling(SamplingError::NotIncreasing {
+                index: 1
+            }))
         ));
     }
 }

@@ -17,9 +17,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::error::InsError;
 use crate::geodesy::Ellipsoid;
 use crate::integration::{correct_navigation, ForwardPass, KeptEpoch};
-use crate::kalman::{rts_step, KalmanError};
+use crate::kalman::rts_step;
 use crate::mechanization::NavState;
 
 /// Navigation error (9: δr NED m, δv NED m/s, φ NED rad) and its σ at one side of a kept epoch.
@@ -104,7 +105,7 @@ pub fn forward_solution(pass: &ForwardPass) -> Solution {
 }
 
 /// The RTS-smoothed solution (see the module doc).
-pub fn smooth(pass: &ForwardPass) -> Result<Solution, KalmanError> {
+pub fn smooth(pass: &ForwardPass) -> Result<Solution, InsError> {
     let kept = &pass.kept;
     let Some(last) = kept.last() else {
         return Ok(Solution {

@@ -29,6 +29,7 @@ use orient_ins::mechanization::NavState;
 use orient_ins::sensors::{simulate_gnss, GnssFix, GnssSpec, ImuGrade};
 use orient_ins::smoother::{forward_solution, smooth};
 use orient_ins::trajectory::{simulate_consistent, Plan, Segment};
+use orient_ins::InsError;
 use orient_ins::ARCSEC;
 use orient_ins::{Ellipsoid, Geodetic};
 use rand::SeedableRng;
@@ -884,6 +885,10 @@ fn run_guarded(
         run_forward(opts, init, imu, ms)
     }))
     .unwrap_or_else(|_| panic!("{name}: run_forward panicked"))
+    .map_err(|e| match e {
+        InsError::Integration(e) => e,
+        e => panic!("{name}: not an integration error: {e:?}"),
+    })
 }
 
 fn with_position_sigma(ms: &[Measurement], index: usize, sigma: [f64; 3]) -> Vec<Measurement> {
@@ -1028,6 +1033,7 @@ fn bad_input_gives_the_right_error_and_never_panics() {
         }
         match run("non-finite increment", &bad, &ms).unwrap_err() {
             IntegrationError::NotFinite(what) => {
+                let what = what.to_string();
                 assert!(what.contains(&format!("IMU increment {k} ")), "{what}")
             }
             e => panic!("increment {k}: {e:?}"),
