@@ -1,13 +1,31 @@
-//! The error type of the initial-value computations (resection, intersection, bootstrap).
+//! The error type of `orient-calib`: one public enum, [`CalibError`], returned by every public
+//! function of the crate (docs/architecture.md, "Errors").
+//!
+//! The workflows with a family of failures of their own keep them in a detail enum next to
+//! their code ([`ImageCalibrationError`], [`ConversionError`]), attached here by one `#[from]`
+//! variant that is `#[error(transparent)]` (the message is the detail's, unchanged); the
+//! failures of the other modules (resection, intersection, bootstrap, check points, target
+//! images, DG) and the shared invalid option are variants of [`CalibError`] itself.
 
 use thiserror::Error;
 
-/// Why a resection, an intersection or one image / point of the network bootstrap failed.
+pub use crate::image_calibration::ImageCalibrationError;
+pub use crate::model_conversion::{CameraProblem, ConversionError};
+
+/// Why a computation of `orient-calib` failed.
 ///
 /// Angles in the variants are in degrees (they are read by people); residuals of a resection
 /// are the tangent-plane angular residuals of [`crate::resect`], in radians.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CalibError {
+    // Workflows with a detail enum of their own.
+    /// A calibration from target images ([`crate::image_calibration`]).
+    #[error(transparent)]
+    ImageCalibration(#[from] ImageCalibrationError),
+    /// A conversion between camera models ([`crate::model_conversion`]).
+    #[error(transparent)]
+    Conversion(#[from] ConversionError),
+    // Resection, intersection and the network bootstrap.
     #[error("{points} points but {directions} directions: one direction per point is needed")]
     LengthMismatch { points: usize, directions: usize },
     #[error("a resection needs at least {required} point correspondences, got {count}")]

@@ -153,17 +153,14 @@ impl Default for ImageCalibrationOptions {
     }
 }
 
-/// Why a calibration from images failed. Every variant names the image or the input.
-#[derive(Debug, Error)]
+/// Why a calibration from images failed (the detail of [`CalibError::ImageCalibration`]).
+/// Every variant names the image or the input; an invalid option is the crate's
+/// [`CalibError::InvalidOption`].
+#[derive(Debug, Clone, PartialEq, Error)]
 pub enum ImageCalibrationError {
-    #[error("invalid option `{name}` = {value}: {message}")]
-    InvalidOption {
-        name: &'static str,
-        value: String,
-        message: String,
-    },
-    #[error("the range has {0}")]
-    Range(String),
+    /// The range has `targets` targets, fewer than the `required` coded targets of one image.
+    #[error("the range has {targets} targets; a calibration needs many more")]
+    RangeTooSmall { targets: usize, required: usize },
     #[error("a calibration needs at least {required} images, got {count}")]
     TooFewImages { count: usize, required: usize },
     #[error("image `{image}` is {width} × {height} px but `{first}` is {first_width} × {first_height} px: one camera, one image size")]
@@ -185,7 +182,7 @@ pub enum ImageCalibrationError {
     Resection {
         image: String,
         #[source]
-        source: CalibError,
+        source: Box<CalibError>,
     },
     #[error("adjustment ({stage}): {source}")]
     Adjustment {
@@ -271,19 +268,21 @@ pub fn calibrate_from_detections(
     detections: &[Detections],
     options: &ImageCalibrationOptions,
     progress: &mut dyn FnMut(&str),
-) -> Result<ImageCalibration, ImageCalibrationError> {
+) -> Result<ImageCalibration, CalibError> {
     check_options(options)?;
     if detections.len() < 3 {
         return Err(ImageCalibrationError::TooFewImages {
             count: detections.len(),
             required: 3,
-        });
+        }
+        .into());
     }
     if range.targets.len() < MIN_CODED_PER_IMAGE {
-        return Err(ImageCalibrationError::Range(format!(
-            "{} targets; a calibration needs many more",
-            range.targets.len()
-        )));
+        return Err(ImageCalibrationError::RangeTooSmall {
+            targets: range.targets.len(),
+            required: MIN_CODED_PER_IMAGE,
+        }
+        .into());
     }
     let first = &detections[0];
     for d in detections {
@@ -295,7 +294,8 @@ pub fn calibrate_from_detections(
                 first: first.image.clone(),
                 first_width: first.width,
                 first_height: first.height,
-            });
+            }
+            .into());
         }
     }
     let size = [first.width, first.height];
@@ -343,7 +343,8 @@ pub fn calibrate_from_detections(
                 image: d.image.clone(),
                 coded: c.len(),
                 required: MIN_CODED_PER_IMAGE,
-            });
+            }
+            .into());
         }
     }
 
@@ -378,7 +379,7 @@ pub fn calibrate_from_detections(
         let (pose, rms) = robust_resection(&iop, &pairs, range).map_err(|source| {
             ImageCalibrationError::Resection {
                 image: d.image.clone(),
-                source,
+                source: Box::new(source),
             }
         })?;
         poses.push(pose);
@@ -575,12 +576,12 @@ pub fn calibrate_from_detections(
     })
 }
 
-fn check_options(o: &ImageCalibrationOptions) -> Result<(), ImageCalibrationError> {
-    let bad = |name: &'static str, value: f64, message: &str| {
-        Err(ImageCalibrationError::InvalidOption {
+fn check_options(o: &ImageCalibrationOptions) -> Result<(), CalibError> {
+    let bad = |name: &'static str, value: f64, message: &'static str| {
+        Err(CalibError::InvalidOption {
             name,
-            value: value.to_string(),
-            message: message.to_string(),
+            value,
+            message,
         })
     };
     let positive = |v: f64| v.is_finite() && v > 0.0;
@@ -1025,7 +1026,10 @@ mod tests {
             &mut |_| {},
         )
         .unwrap_err();
-        assert!(matches!(e, ImageCalibrationError::TooFewImages { .. }));
+        assert!(matches!(
+            e,
+            CalibError::ImageCalibration(ImageCalibrationError::TooFewImages { .. })
+        ));
     }
 
     #[test]

@@ -28,7 +28,9 @@
 //! orientations of the same exposures. [`georef`] is direct georeferencing (seed eq. 7): monoplotting on a height or a DEM, with the
 //! ground point's covariance propagated from the GPS/INS and boresight σ.
 //!
-//! Errors are [`CalibError`]; nothing here panics on user data.
+//! Errors are [`CalibError`], returned by every public function (the image calibration's and
+//! the model conversion's detail enums attached to it, see [`error`]); nothing here panics on
+//! user data.
 
 pub mod boresight;
 pub mod check_points;

@@ -54,6 +54,8 @@ use std::sync::Arc;
 use orient_ba::{BaError, Options, Problem, Residual, Subset, TerminationReason};
 use thiserror::Error;
 
+use crate::error::CalibError;
+
 /// Default side of the refit grid (50 × 50 points).
 pub const DEFAULT_GRID: usize = 50;
 /// Smallest accepted side of the refit grid.
@@ -75,19 +77,20 @@ pub trait PixelRayModel {
     /// The pixel of ray `(x, y)`; `None` where the model is not defined.
     fn pixel_from_ray(&self, ray: [f64; 2]) -> Option<[f64; 2]>;
     /// Checks the parameters (finite, focal length > 0, non-empty image).
-    fn validate(&self) -> Result<(), ConversionError>;
+    fn validate(&self) -> Result<(), CalibError>;
 }
 
-/// Why a conversion failed.
+/// Why a conversion failed (the detail of [`CalibError::Conversion`]).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ConversionError {
     /// A parameter of a camera is out of range (non-finite, focal length ≤ 0, empty image…).
-    #[error("invalid {model} camera: `{field}`: {message}")]
+    #[error("invalid {model} camera: `{field}`: {problem}")]
     InvalidCamera {
         model: &'static str,
         field: &'static str,
-        message: String,
+        problem: CameraProblem,
     },
+    /// The refit grid side (points) is below [`MIN_GRID`].
     #[error("a refit grid of {0} × {0} points is too small: at least {MIN_GRID} per side")]
     GridTooSmall(usize),
     /// The source model's distortion cannot be inverted at a grid pixel (a fold of the
@@ -99,8 +102,29 @@ pub enum ConversionError {
     NoProjection { model: &'static str, u: f64, v: f64 },
     #[error("refit: {0}")]
     Solver(#[from] BaError),
+    /// The solver's [`TerminationReason::Failure`] message.
     #[error("refit failed: {0}")]
     Failed(String),
+}
+
+/// What is wrong with the camera parameter of [`ConversionError::InvalidCamera`].
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum CameraProblem {
+    /// A focal length or pixel pitch (the value) that is not finite or not > 0.
+    #[error("must be finite and > 0, got {0}")]
+    NotPositive(f64),
+    /// A parameter (the value) that is not finite.
+    #[error("must be finite, got {0}")]
+    NotFinite(f64),
+    /// An image of `width × height` px with no pixels.
+    #[error("{width} × {height} px is empty")]
+    EmptyImage { width: u32, height: u32 },
+    /// An OpenCV `distCoeffs` vector of this many values (4, 5, 8, 12 or 14 are defined).
+    #[error("{0} coefficients; OpenCV has 4, 5, 8, 12 or 14")]
+    CoefficientCount(usize),
+    /// Metashape's `f + b1` (px, the value), the focal length in x, is not > 0.
+    #[error("f + b1 = {0} must be > 0")]
+    FocalPlusB1NotPositive(f64),
 }
 
 /// Settings of a refit.
@@ -169,15 +193,15 @@ pub fn compare(
     a: &dyn PixelRayModel,
     b: &dyn PixelRayModel,
     grid: usize,
-) -> Result<GridResidual, ConversionError> {
+) -> Result<GridResidual, CalibError> {
     if grid < MIN_GRID {
-        return Err(ConversionError::GridTooSmall(grid));
+        return Err(ConversionError::GridTooSmall(grid).into());
     }
     a.validate()?;
     b.validate()?;
     let pixels = grid_pixels(a.image_size_px(), grid);
     let rays = source_rays(a, &pixels)?;
-    grid_residual(b, &pixels, &rays)
+    Ok(grid_residual(b, &pixels, &rays)?)
 }
 
 fn source_rays(
@@ -227,7 +251,7 @@ pub fn refit_opencv(
     source: &dyn PixelRayModel,
     distortion: OpenCvDistortion,
     options: &RefitOptions,
-) -> Result<Refit<OpenCvCamera>, ConversionError> {
+) -> Result<Refit<OpenCvCamera>, CalibError> {
     let grid = Grid::new(source, options)?;
     let pinhole = grid.pinhole();
     let start = OpenCvCamera::pinhole(source.image_size_px(), pinhole, distortion);
@@ -247,7 +271,7 @@ pub fn refit_metashape(
     source: &dyn PixelRayModel,
     estimate: &[bool; metashape_param::SIZE],
     options: &RefitOptions,
-) -> Result<Refit<MetashapeCamera>, ConversionError> {
+) -> Result<Refit<MetashapeCamera>, CalibError> {
     let grid = Grid::new(source, options)?;
     let start = MetashapeCamera::pinhole(source.image_size_px(), grid.pinhole());
     let mut values = start.parameters();
@@ -279,7 +303,7 @@ pub fn refit_photogrammetric(
     source: &dyn PixelRayModel,
     target: &PhotogrammetricTarget,
     options: &RefitOptions,
-) -> Result<Refit<FrameCamera>, ConversionError> {
+) -> Result<Refit<FrameCamera>, CalibError> {
     target.validate()?;
     let grid = Grid::new(source, options)?;
     let start = target.start_from_pinhole(grid.pinhole());
@@ -313,9 +337,9 @@ pub(crate) struct Pinhole {
 }
 
 impl Grid {
-    fn new(source: &dyn PixelRayModel, options: &RefitOptions) -> Result<Self, ConversionError> {
+    fn new(source: &dyn PixelRayModel, options: &RefitOptions) -> Result<Self, CalibError> {
         if options.grid < MIN_GRID {
-            return Err(ConversionError::GridTooSmall(options.grid));
+            return Err(ConversionError::GridTooSmall(options.grid).into());
         }
         source.validate()?;
         let pixels = grid_pixels(source.image_size_px(), options.grid);
@@ -399,7 +423,7 @@ impl Grid {
         camera: T,
         termination: TerminationReason,
         iterations: usize,
-    ) -> Result<Refit<T>, ConversionError> {
+    ) -> Result<Refit<T>, CalibError> {
         let residual = grid_residual(&camera, &self.pixels, &self.rays)?;
         Ok(Refit {
             camera,
@@ -471,10 +495,10 @@ pub(crate) fn check_value(
         return Err(ConversionError::InvalidCamera {
             model,
             field,
-            message: if positive {
-                format!("must be finite and > 0, got {value}")
+            problem: if positive {
+                CameraProblem::NotPositive(value)
             } else {
-                format!("must be finite, got {value}")
+                CameraProblem::NotFinite(value)
             },
         });
     }
@@ -487,7 +511,10 @@ pub(crate) fn check_size(model: &'static str, size: [u32; 2]) -> Result<(), Conv
         return Err(ConversionError::InvalidCamera {
             model,
             field: "image_size_px",
-            message: format!("{} × {} px is empty", size[0], size[1]),
+            problem: CameraProblem::EmptyImage {
+                width: size[0],
+                height: size[1],
+            },
         });
     }
     Ok(())

@@ -12,6 +12,7 @@ use orient_ba::models::network::Camera;
 use orient_ba::{EvalError, JacobianSlots, Residual};
 
 use super::{check_size, check_value, newton_2d, ConversionError, Pinhole, PixelRayModel};
+use crate::error::CalibError;
 
 /// Newton tolerance of the ray → pixel inversion, as a fraction of a pixel.
 const SENSOR_TOLERANCE_PX: f64 = 1e-10;
@@ -136,7 +137,7 @@ impl PixelRayModel for FrameCamera {
         Some([s[0] / pitch[0] - 0.5, s[1] / pitch[1] - 0.5])
     }
 
-    fn validate(&self) -> Result<(), ConversionError> {
+    fn validate(&self) -> Result<(), CalibError> {
         check_size("photogrammetric", self.image_size_px)?;
         check_value(
             "photogrammetric",

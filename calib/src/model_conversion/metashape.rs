@@ -26,7 +26,10 @@
 
 use orient_ba::{EvalError, JacobianSlots, Residual};
 
-use super::{check_size, check_value, invert_forward, ConversionError, Pinhole, PixelRayModel};
+use super::{
+    check_size, check_value, invert_forward, CameraProblem, ConversionError, Pinhole, PixelRayModel,
+};
+use crate::error::CalibError;
 
 /// Index of each parameter in the refit block of a Metashape camera.
 pub mod metashape_param {
@@ -150,7 +153,7 @@ impl PixelRayModel for MetashapeCamera {
         project(&self.parameters(), self.image_size_px, ray, None).map(|(px, _)| px)
     }
 
-    fn validate(&self) -> Result<(), ConversionError> {
+    fn validate(&self) -> Result<(), CalibError> {
         check_size("Metashape", self.image_size_px)?;
         let v = self.parameters();
         for (k, name) in m::NAMES.iter().enumerate() {
@@ -160,8 +163,9 @@ impl PixelRayModel for MetashapeCamera {
             return Err(ConversionError::InvalidCamera {
                 model: "Metashape",
                 field: "b1",
-                message: format!("f + b1 = {} must be > 0", self.f + self.b1),
-            });
+                problem: CameraProblem::FocalPlusB1NotPositive(self.f + self.b1),
+            }
+            .into());
         }
         Ok(())
     }

@@ -24,7 +24,10 @@
 use nalgebra::{Matrix3, Vector3};
 use orient_ba::{EvalError, JacobianSlots, Residual};
 
-use super::{check_size, check_value, invert_forward, ConversionError, Pinhole, PixelRayModel};
+use super::{
+    check_size, check_value, invert_forward, CameraProblem, ConversionError, Pinhole, PixelRayModel,
+};
+use crate::error::CalibError;
 
 /// Index of each parameter in the refit block of an OpenCV camera: the camera matrix terms,
 /// then the 14 distortion coefficients in OpenCV's order.
@@ -120,17 +123,14 @@ impl OpenCvCamera {
         image_size_px: [u32; 2],
         [fx, fy, cx, cy]: [f64; 4],
         coefficients: &[f64],
-    ) -> Result<Self, ConversionError> {
-        let distortion = OpenCvDistortion::from_count(coefficients.len()).ok_or_else(|| {
+    ) -> Result<Self, CalibError> {
+        let distortion = OpenCvDistortion::from_count(coefficients.len()).ok_or(
             ConversionError::InvalidCamera {
                 model: "OpenCV",
                 field: "distortion_coefficients",
-                message: format!(
-                    "{} coefficients; OpenCV has 4, 5, 8, 12 or 14",
-                    coefficients.len()
-                ),
-            }
-        })?;
+                problem: CameraProblem::CoefficientCount(coefficients.len()),
+            },
+        )?;
         let mut all = [0.0; p::NUM_COEFFICIENTS];
         all[..coefficients.len()].copy_from_slice(coefficients);
         let camera = Self {
@@ -223,7 +223,7 @@ impl PixelRayModel for OpenCvCamera {
         project(&self.parameters(), ray, None).map(|(px, _)| px)
     }
 
-    fn validate(&self) -> Result<(), ConversionError> {
+    fn validate(&self) -> Result<(), CalibError> {
         check_size("OpenCV", self.image_size_px)?;
         check_value("OpenCV", "fx", self.fx, true)?;
         check_value("OpenCV", "fy", self.fy, true)?;

@@ -290,7 +290,7 @@ fn invalid_cameras_and_grids_are_errors() {
         ..RefitOptions::default()
     };
     let e = refit_opencv(&bigshot(), OpenCvDistortion::Brown5, &options).unwrap_err();
-    assert_eq!(e, ConversionError::GridTooSmall(2));
+    assert_eq!(e, CalibError::Conversion(ConversionError::GridTooSmall(2)));
     let mut nan = bigshot();
     nan.camera.iop[io::K2] = f64::NAN;
     let e = refit_metashape(
@@ -300,4 +300,36 @@ fn invalid_cameras_and_grids_are_errors() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("`K2`"), "{e}");
+}
+
+/// An invalid parameter names the model, the field and the value, carried as data.
+#[test]
+fn invalid_camera_errors_carry_the_values() {
+    let e = OpenCvCamera::new([4000, 3000], [-1.0, 3400.0, 2000.0, 1500.0], &[0.0; 4]).unwrap_err();
+    assert_eq!(
+        e,
+        CalibError::Conversion(ConversionError::InvalidCamera {
+            model: "OpenCV",
+            field: "fx",
+            problem: CameraProblem::NotPositive(-1.0),
+        })
+    );
+    assert_eq!(
+        e.to_string(),
+        "invalid OpenCV camera: `fx`: must be finite and > 0, got -1"
+    );
+    let e =
+        OpenCvCamera::new([4000, 3000], [3400.0, 3400.0, 2000.0, 1500.0], &[0.1; 6]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid OpenCV camera: `distortion_coefficients`: 6 coefficients; OpenCV has 4, 5, 8, \
+         12 or 14"
+    );
+    let mut camera = bigshot();
+    camera.image_size_px = [0, 4096];
+    let e = compare(&camera, &bigshot(), DEFAULT_GRID).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid photogrammetric camera: `image_size_px`: 0 × 4096 px is empty"
+    );
 }
