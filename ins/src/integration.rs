@@ -262,8 +262,8 @@ pub struct ForwardPass {
     pub final_covariance: DMatrix<f64>,
 }
 
-/// Why the filter cannot run (the detail of [`InsError::Integration`]). Times are GPS
-/// seconds, indices 0-based into the slices given to [`run_forward`].
+/// Why the filter cannot run (the detail of [`InsError::Integration`]). Times in s, indices
+/// 0-based into the slices given to [`run_forward`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IntegrationError {
     /// Fewer than two IMU increments (the field: how many).
@@ -287,7 +287,7 @@ pub enum IntegrationError {
 /// Which value of [`IntegrationError::NotFinite`] is NaN or infinite.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum NotFiniteValue {
-    /// An increment, its `dt` or its time (index and time in s).
+    /// An IMU increment's `dt`, `dtheta` or `dvel` (its index and time, s).
     #[error("IMU increment {index} (t = {time:.6} s)")]
     ImuIncrement { index: usize, time: f64 },
     /// The time of a measurement (its index).
