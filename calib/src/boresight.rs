@@ -5,8 +5,8 @@
 //! ```text
 //! per epoch i:  R_bc,i = R_mb,iᵀ · R_mc,i(AT)              (eq. 11–12)
 //!               o_i    = R_mb,iᵀ · (X0,i(AT) − pos_ins,i)   (eq. 8–10)
-//! estimate:     R̄_bc = argmin Σ ‖R − R_bc,i‖²_F = U Vᵀ of the SVD U Σ Vᵀ of Σ R_bc,i
-//!               (the chordal mean, with det fixed to +1);  ō = mean of o_i
+//! estimate:     R̄_bc = argmin Σ ‖R − R_bc,i‖²_F = nearest_rotation(Σ R_bc,i)
+//!               (the chordal mean: U Vᵀ of the SVD U Σ Vᵀ, det fixed to +1);  ō = mean of o_i
 //! precision:    δ_i = Log(R̄_bcᵀ R_bc,i) (about the camera axes), σ = std(δ) / √n per axis;
 //!               σ(ō) = std(o) / √n per axis
 //! ```
@@ -15,7 +15,7 @@
 //! same quantities is the adjustment's (`orient_ba::models::sensor_orientation`).
 
 use nalgebra::{Matrix3, Point3, Vector3};
-use orient_ins::log_so3;
+use orient_ins::{log_so3, nearest_rotation};
 
 use crate::CalibError;
 
@@ -71,13 +71,7 @@ pub fn two_step_boresight(epochs: &[BoresightEpoch]) -> Result<TwoStepBoresight,
         })
         .collect();
     let sum = per_epoch.iter().fold(Matrix3::zeros(), |s, (r, _)| s + r);
-    let svd = sum.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Err(CalibError::DegenerateRays);
-    };
-    let mut fix = Matrix3::identity();
-    fix[(2, 2)] = (u * v_t).determinant().signum();
-    let mean_rot = u * fix * v_t;
+    let mean_rot = nearest_rotation(&sum).ok_or(CalibError::DegenerateRays)?;
     let mean_offset = per_epoch.iter().fold(Vector3::zeros(), |s, (_, o)| s + o) / n as f64;
     let (mut var_rot, mut var_off) = (Vector3::zeros(), Vector3::zeros());
     for (r, o) in &per_epoch {

@@ -26,10 +26,11 @@
 //! Errors are [`CalibError`], naming the check point (and the observation or image).
 
 use nalgebra::{Matrix3, Point3, Vector3};
-use orient_ba::models::camera::{corrected_image_point, io, ImagePoint};
+use orient_ba::models::camera::ImagePoint;
 use orient_ba::models::network::{Network, Observation};
 use orient_ba::Residual;
 
+use crate::georef::image_ray;
 use crate::{intersect, CalibError};
 
 /// A check point: its id and reference (surveyed) coordinates in map.
@@ -264,9 +265,7 @@ fn evaluate_one(
                 sigma_mm: o.sigma_mm,
             });
         }
-        let (xy, _) = corrected_image_point(&cam.iop, o.sensor_mm, cam.affinity);
-        let d_cam = Vector3::new(xy[0], xy[1], -cam.iop[io::C]);
-        rays.push((im.centre_in_map, im.rot_cam_from_map.inverse() * d_cam));
+        rays.push(image_ray(cam, im, o.sensor_mm));
     }
     let geometric = intersect(&rays).map_err(|source| CalibError::CheckPointIntersection {
         id,
@@ -335,7 +334,7 @@ mod tests {
     use super::*;
     use crate::test_support::look_at;
     use nalgebra::UnitQuaternion;
-    use orient_ba::models::camera::{io, Affinity};
+    use orient_ba::models::camera::{corrected_image_point, io, Affinity};
     use orient_ba::models::network::{Camera, Image};
 
     /// Four nadir-ish images over a flat area, camera with distortion and model-3 affinity.

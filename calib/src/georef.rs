@@ -44,7 +44,7 @@ pub mod dem;
 use std::cell::Cell;
 
 use nalgebra::{Matrix3, Point3, SMatrix, UnitQuaternion, Vector3};
-use orient_ba::models::camera::{corrected_image_point, io};
+use orient_ba::models::camera::{corrected_image_point, io, ray_from_image_point};
 use orient_ba::models::network::{Camera, Image, Network, PointKind};
 use orient_ba::models::sensor_orientation::Boresight;
 use orient_ins::exp_so3;
@@ -86,7 +86,8 @@ pub struct GeorefSigma {
 impl GeorefPose {
     /// The pose of the exposure of `sample` (a trajectory sample in the map frame at the
     /// camera time) with `boresight` (see the module doc): `pos_ins = p + v·dt`,
-    /// `R_mb(dt) = R_mb·Exp(ω·dt)`, the boresight's `R_bc` and offset.
+    /// `R_mb(dt) = R_mb·Exp(ω·dt)` ([`LocalNavSample::at_time_offset`]), the boresight's `R_bc`
+    /// and offset.
     pub fn at_exposure(sample: &LocalNavSample, boresight: &Boresight) -> Self {
         Self::at_exposure_with(
             sample,
@@ -107,9 +108,10 @@ impl GeorefPose {
         offset_in_body: &Vector3<f64>,
         dt: f64,
     ) -> Self {
+        let at_exposure = sample.at_time_offset(dt);
         GeorefPose {
-            pos_ins_in_map: Point3::from(sample.pos_in_map + sample.vel_in_map * dt),
-            rot_map_from_body: sample.rot_map_from_body * exp_so3(&(sample.rate_in_body * dt)),
+            pos_ins_in_map: Point3::from(at_exposure.pos_in_map),
+            rot_map_from_body: at_exposure.rot_map_from_body,
             rot_body_from_cam: *rot_body_from_cam,
             offset_in_body: *offset_in_body,
         }
@@ -139,7 +141,7 @@ impl GeorefPose {
     /// The ray of a corrected image point `(x̄, ȳ)` (mm) with principal distance `c` (mm): the
     /// projection centre and the unit direction in map.
     pub fn ray(&self, image_mm: [f64; 2], c_mm: f64) -> (Point3<f64>, Vector3<f64>) {
-        let p_cam = Vector3::new(image_mm[0], image_mm[1], -c_mm);
+        let p_cam = ray_from_image_point(image_mm, c_mm);
         (
             self.projection_centre(),
             (self.rot_map_from_cam() * p_cam).normalize(),
@@ -206,7 +208,7 @@ impl GeorefPose {
     /// Seed eq. 7 with a known scale `s` (the object distance over `c`):
     /// `pos_ins + R_mb (s R_bc p_cam + offset)`.
     pub fn point_at_scale(&self, image_mm: [f64; 2], c_mm: f64, scale: f64) -> Point3<f64> {
-        let p_cam = Vector3::new(image_mm[0], image_mm[1], -c_mm);
+        let p_cam = ray_from_image_point(image_mm, c_mm);
         self.pos_ins_in_map
             + self.rot_map_from_body
                 * (self.rot_body_from_cam * p_cam * scale + self.offset_in_body)
@@ -236,7 +238,7 @@ impl GeorefPose {
         point: &Point3<f64>,
         gradient: [f64; 2],
     ) -> Result<(SMatrix<f64, 3, 12>, Vector3<f64>), CalibError> {
-        let p_cam = Vector3::new(image_mm[0], image_mm[1], -c_mm);
+        let p_cam = ray_from_image_point(image_mm, c_mm);
         let r_mb = self.rot_map_from_body;
         let r_mc = self.rot_map_from_cam();
         let d = r_mc * p_cam;
@@ -312,11 +314,9 @@ pub fn image_ray(
     image: &Image,
     sensor_mm: [f64; 2],
 ) -> (Point3<f64>, Vector3<f64>) {
-    let (xy, _) = corrected_image_point(&camera.iop, sensor_mm, camera.affinity);
-    let d_cam = Vector3::new(xy[0], xy[1], -camera.iop[io::C]);
     (
         image.centre_in_map,
-        image.rot_cam_from_map.inverse() * d_cam,
+        image.rot_cam_from_map.inverse() * camera.ray_in_cam(sensor_mm),
     )
 }
 

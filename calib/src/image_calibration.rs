@@ -41,7 +41,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
-use orient_ba::models::camera::{corrected_image_point, io, sensor_point_from_ideal, Affinity};
+use orient_ba::models::camera::{io, ray_in_cam, sensor_point_from_ideal, Affinity};
 use orient_ba::models::network::{
     AdjustmentResult, Camera, Image, Network, ObjectPoint, Observation, PointKind,
 };
@@ -632,8 +632,7 @@ fn median(v: &[f64]) -> f64 {
 
 /// The cam-frame ray `(x̄ + Δx, ȳ + Δy, −c)` of a sensor point.
 fn ray(iop: &[f64; io::SIZE], sensor_mm: [f64; 2]) -> Vector3<f64> {
-    let (xy, _) = corrected_image_point(iop, sensor_mm, Affinity::Additive);
-    Vector3::new(xy[0], xy[1], -iop[io::C])
+    ray_in_cam(iop, sensor_mm, Affinity::Additive)
 }
 
 type Pose = (UnitQuaternion<f64>, Point3<f64>);

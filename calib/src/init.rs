@@ -557,6 +557,7 @@ mod tests {
 #[cfg(test)]
 mod camcal {
     use super::*;
+    use orient_ba::models::camera::{ray_in_cam, Affinity};
     use std::path::PathBuf;
 
     const WIDTH_PX: f64 = 2272.0;
@@ -770,23 +771,19 @@ mod camcal {
         let k = xml_numbers(&xml, "K");
         let p = xml_numbers(&xml, "P");
         let (pitch_x, pitch_y) = (sensor[0] / WIDTH_PX, sensor[1] / HEIGHT_PX);
+        let iop = [c, pp[0], pp[1], k[0], k[1], k[2], p[0], p[1], 0.0, 0.0];
         let mut images: BTreeMap<u64, Observations<u64>> = BTreeMap::new();
         for r in records(&dir.join("measurements/markpts.txt")) {
             let (im, id): (u64, u64) = (r[0].parse().unwrap(), r[1].parse().unwrap());
             let (x_px, y_px): (f64, f64) = (r[2].parse().unwrap(), r[3].parse().unwrap());
             // DBAT: pixels from the top-left corner, rows down; the principal point is given
-            // in mm from the same corner, also downwards. Reduced coordinates, y up:
-            let x = x_px * pitch_x - pp[0];
-            let y = pp[1] - y_px * pitch_y;
-            // Backward (photogrammetric) model of DESIGN.md §3: corrected = measured + Δ.
-            let r2 = x * x + y * y;
-            let radial = r2 * (k[0] + r2 * (k[1] + r2 * k[2]));
-            let dx = x * radial + p[0] * (r2 + 2.0 * x * x) + 2.0 * p[1] * x * y;
-            let dy = y * radial + p[1] * (r2 + 2.0 * y * y) + 2.0 * p[0] * x * y;
+            // in mm from the same corner, also downwards: the sensor frame of the camera model,
+            // whose backward model (DESIGN.md §3) gives the ray (x̄ + Δx, ȳ + Δy, −c).
+            let sensor_mm = [x_px * pitch_x, y_px * pitch_y];
             images
                 .entry(im)
                 .or_default()
-                .insert(id, Vector3::new(x + dx, y + dy, -c));
+                .insert(id, ray_in_cam(&iop, sensor_mm, Affinity::Additive));
         }
         let control = control(&dir);
         let dbat = dbat_centres(&dir);

@@ -5,12 +5,11 @@
 //! The image rays are formed with each camera's current interior orientation (so a nominal
 //! focal length with the principal point at the image centre and no distortion works):
 //! `d = (x̄ + Δx, ȳ + Δy, −c)` in the cam frame: the corrected image point of the measured
-//! sensor point (`orient_ba::models::camera::corrected_image_point`).
+//! sensor point (`orient_ba::models::network::Camera::ray_in_cam`).
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Point3, UnitQuaternion, Vector3};
-use orient_ba::models::camera::{corrected_image_point, io};
+use nalgebra::{Point3, UnitQuaternion};
 use orient_ba::models::network::{Network, PointKind};
 
 use crate::error::CalibError;
@@ -40,9 +39,9 @@ pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Boot
             });
         };
         let camera = &network.cameras[image.camera];
-        let (xy, _) = corrected_image_point(&camera.iop, o.sensor_mm, camera.affinity);
-        let dir = Vector3::new(xy[0], xy[1], -camera.iop[io::C]);
-        rays.entry(o.image).or_default().insert(o.point, dir);
+        rays.entry(o.image)
+            .or_default()
+            .insert(o.point, camera.ray_in_cam(o.sensor_mm));
     }
     let control: BTreeMap<usize, Point3<f64>> = network
         .points

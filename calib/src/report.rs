@@ -14,11 +14,6 @@ const TOP_RESIDUALS: usize = 10;
 /// Correlations of interior-orientation parameters above this magnitude are flagged.
 pub const HIGH_CORRELATION: f64 = 0.95;
 
-/// Units of the [`io`] parameters, for the report.
-const IO_UNITS: [&str; io::SIZE] = [
-    "mm", "mm", "mm", "mm^-2", "mm^-4", "mm^-6", "mm^-1", "mm^-1", "", "",
-];
-
 /// One check point: reference and estimate (map units).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckPointLine {
@@ -137,7 +132,7 @@ pub fn text_report(
                         io::NAMES[i],
                         sci(value, 6),
                         sci(sig, 2),
-                        IO_UNITS[i]
+                        io::UNITS[i]
                     );
                 }
                 None if value != 0.0 => {
@@ -146,7 +141,7 @@ pub fn text_report(
                         "  {:<3} {:>14}   (fixed)    {}",
                         io::NAMES[i],
                         sci(value, 6),
-                        IO_UNITS[i]
+                        io::UNITS[i]
                     );
                 }
                 None => {}

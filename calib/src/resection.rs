@@ -38,7 +38,7 @@
 //! normalized image error (`mm / c`). The caller scales by `c` for an image-plane figure.
 
 use nalgebra::{DMatrix, Matrix2x3, Matrix3, Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
-use orient_ins::{exp_so3, log_so3, skew};
+use orient_ins::{exp_so3, log_so3, nearest_rotation, skew};
 
 use crate::CalibError;
 
@@ -484,8 +484,9 @@ fn polish_lengths(mut s: Vector3<f64>, cosines: &[f64; 3], squared: &[f64; 3]) -
     s
 }
 
-/// The pose with `in_cam[i] = R · (x[i] − X0)` in the least-squares sense (Kabsch / Horn:
-/// SVD of the cross-covariance, with the determinant fixed to +1).
+/// The pose with `in_cam[i] = R · (x[i] − X0)` in the least-squares sense (Kabsch / Horn):
+/// `R = nearest_rotation(Hᵀ)` for the cross-covariance `H = Σ (xᵢ − x̄)(pᵢ − p̄)ᵀ`, computed as
+/// `nearest_rotation(H)ᵀ` (the same rotation), and `X0 = x̄ − Rᵀ p̄`.
 fn absolute_orientation(x: [&Point3<f64>; 3], in_cam: [Vector3<f64>; 3]) -> Option<CameraPose> {
     let xm = (x[0].coords + x[1].coords + x[2].coords) / 3.0;
     let pm = (in_cam[0] + in_cam[1] + in_cam[2]) / 3.0;
@@ -493,11 +494,7 @@ fn absolute_orientation(x: [&Point3<f64>; 3], in_cam: [Vector3<f64>; 3]) -> Opti
     for i in 0..3 {
         h += (x[i].coords - xm) * (in_cam[i] - pm).transpose();
     }
-    let svd = h.try_svd(true, true, f64::EPSILON, 1000)?;
-    let (u, v_t) = (svd.u?, svd.v_t?);
-    let v = v_t.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let rot = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+    let rot = nearest_rotation(&h)?.transpose();
     let centre = Point3::from(xm - rot.transpose() * pm);
     rot.iter()
         .chain(centre.coords.iter())

@@ -6,7 +6,9 @@
 //!
 //! Modules, one concept each:
 //!
-//! * [`rotation`] — SO(3): `Exp`, `Log`, their Jacobians, quaternion rotation with Jacobian;
+//! * [`rotation`] — SO(3): `Exp`, `Log`, their Jacobians, quaternion rotation with Jacobian,
+//!   the nearest rotation (orthogonal Procrustes); [`similarity`] — the similarity fit between
+//!   two point sets (Umeyama);
 //! * [`euler`] — roll-pitch-heading (seed eq. 3) and ω-φ-κ (seed eq. 12), at the edges only;
 //! * [`geodesy`] — ellipsoids, geodetic ↔ ECEF ↔ ENU/NED, radii, normal gravity, Earth and
 //!   transport rates; [`tmerc`] — transverse Mercator / UTM; [`crs`] — user coordinates
@@ -14,7 +16,7 @@
 //! * [`mechanization`] — strapdown mechanization on increments in NED and its inverse;
 //! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
-//! * [`sampling`] — `NavSample` at any time (e.g. camera exposures);
+//! * [`sampling`] — `NavSample` at any time (e.g. camera exposures), the pose at a time offset;
 //! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother;
 //! * [`sensors`] — IMU errors by grade and GNSS fixes for simulation (seeded).
 //!
@@ -40,6 +42,7 @@ pub mod mechanization;
 pub mod rotation;
 pub mod sampling;
 pub mod sensors;
+pub mod similarity;
 pub mod smoother;
 pub mod tmerc;
 pub mod trajectory;
@@ -56,9 +59,10 @@ pub use geodesy::{
 };
 pub use mechanization::{mechanize, ImuIncrement, NavState};
 pub use rotation::{
-    exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, quaternion_rotate,
-    quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3,
+    exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, nearest_rotation,
+    quaternion_rotate, quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3,
     rot_cam_from_map_looking_at, skew, ARCSEC,
 };
-pub use sampling::{NavSample, SamplingError, Trajectory};
+pub use sampling::{BodyPose, LocalNavSample, NavSample, SamplingError, Trajectory};
+pub use similarity::{fit_similarity, Similarity};
 pub use tmerc::{GridPoint, TransverseMercator};

@@ -1,4 +1,4 @@
-//! SO(3): exponential and logarithm maps, their Jacobians, skew matrices.
+//! SO(3): exponential and logarithm maps, their Jacobians, skew matrices, the nearest rotation.
 //!
 //! Formulas (φ a rotation vector, θ = |φ|, K = `[φ]×`):
 //!
@@ -142,6 +142,50 @@ pub fn quaternion_rotate_jacobian(q: &[f64; 4], v: &Vector3<f64>) -> nalgebra::M
     j
 }
 
+/// The SVD's convergence tolerance of [`nearest_rotation`] (nalgebra's default for `svd`, so
+/// the results equal those of `m.svd(true, true)`) and its iteration cap (a finite matrix
+/// converges in a handful; the cap turns a non-finite one into `None` instead of a hang).
+const SVD_EPS: f64 = 5.0 * f64::EPSILON;
+const SVD_MAX_ITERATIONS: usize = 1000;
+
+/// The rotation nearest to `m` and the singular values of `m` with the sign of the last one
+/// flipped when the determinant was fixed: `(R, (σ₁, σ₂, d·σ₃))` (see [`nearest_rotation`]).
+pub(crate) fn procrustes(m: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+    let svd = m.try_svd(true, true, SVD_EPS, SVD_MAX_ITERATIONS)?;
+    let (u, v_t) = (svd.u?, svd.v_t?);
+    let mut fix = Matrix3::identity();
+    if (u * v_t).determinant() < 0.0 {
+        fix[(2, 2)] = -1.0;
+    }
+    let rot = u * fix * v_t;
+    let signed =
+        svd.singular_values
+            .component_mul(&Vector3::new(fix[(0, 0)], fix[(1, 1)], fix[(2, 2)]));
+    rot.iter().all(|v| v.is_finite()).then_some((rot, signed))
+}
+
+/// The rotation nearest to `m` in the Frobenius norm: the orthogonal Procrustes solution
+///
+/// ```text
+/// R = argmin_{R ∈ SO(3)} ‖R − m‖_F = argmax tr(Rᵀ m) = U · diag(1, 1, d) · Vᵀ,
+///     m = U Σ Vᵀ (SVD),  d = sign det(U Vᵀ)  (so that det R = +1)
+/// ```
+///
+/// Frames are unchanged: for `m` a (noisy, summed or cross-covariance) `rot_a_from_b`, `R` is a
+/// `rot_a_from_b`. Uses: the chordal mean of rotations (`m = Σ Rᵢ`), absolute orientation and
+/// similarity fits (`m = Σ (yᵢ − ȳ)(xᵢ − x̄)ᵀ` gives `y ≈ R x + t`, see
+/// [`crate::similarity`]). `None` when the SVD does not converge (non-finite entries).
+///
+/// ```
+/// use nalgebra::{Matrix3, Vector3};
+/// let r = orient_ins::exp_so3(&Vector3::new(0.3, -0.2, 1.1));
+/// let nearest = orient_ins::nearest_rotation(&(r * 2.5)).unwrap();
+/// assert!((nearest - r).norm() < 1e-14);
+/// ```
+pub fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    procrustes(m).map(|(rot, _)| rot)
+}
+
 /// `rot_cam_from_map` of a camera at `centre` looking at `target` in the photogrammetric cam
 /// frame (the camera looks along −z, so cam z points from the target to the camera), with cam x
 /// perpendicular to `up`, then rolled by `roll` (rad) about the viewing axis. `None` when the
@@ -257,6 +301,40 @@ mod tests {
             let numeric = (quaternion_rotate(&a, &v) - quaternion_rotate(&b, &v)) / (2.0 * h);
             assert!((numeric - j.column(k)).norm() < 1e-8, "column {k}");
         }
+    }
+
+    #[test]
+    fn nearest_rotation_recovers_a_rotation_and_projects_a_perturbed_one() {
+        for phi in samples() {
+            let r = exp_so3(&phi);
+            // A rotation, scaled: itself.
+            let n = nearest_rotation(&(r * 3.0)).unwrap();
+            assert!((n - r).norm() < TOL, "{phi:?}");
+            // R·S with S symmetric positive definite (polar decomposition): R.
+            let s = Matrix3::new(2.0, 0.3, -0.1, 0.3, 1.5, 0.2, -0.1, 0.2, 1.0);
+            let n = nearest_rotation(&(r * s)).unwrap();
+            assert!((n - r).norm() < 1e-12, "{phi:?}");
+            // The reference: R maximises tr(Rᵀ m), so no small rotation of it does better.
+            let m = r * s + Matrix3::new(0.01, -0.02, 0.0, 0.03, 0.0, 0.01, 0.0, 0.02, -0.01);
+            let n = nearest_rotation(&m).unwrap();
+            assert!((n.transpose() * n - Matrix3::identity()).norm() < TOL);
+            assert!((n.determinant() - 1.0).abs() < TOL);
+            let best = (n.transpose() * m).trace();
+            for k in 0..3 {
+                let mut d = Vector3::zeros();
+                d[k] = 1e-4;
+                for sign in [1.0, -1.0] {
+                    let moved = n * exp_so3(&(d * sign));
+                    assert!((moved.transpose() * m).trace() < best);
+                }
+            }
+        }
+        // A reflection (det < 0): the determinant is fixed to +1.
+        let mirror = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0))
+            * exp_so3(&Vector3::new(0.2, 0.1, -0.4));
+        let n = nearest_rotation(&mirror).unwrap();
+        assert!((n.determinant() - 1.0).abs() < TOL);
+        assert!(nearest_rotation(&Matrix3::from_element(f64::NAN)).is_none());
     }
 
     #[test]

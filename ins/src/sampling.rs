@@ -14,7 +14,7 @@
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 
 use crate::geodesy::{Ellipsoid, Geodetic, LocalFrame};
-use crate::rotation::{right_jacobian_inv_so3, right_jacobian_so3};
+use crate::rotation::{exp_so3, right_jacobian_inv_so3, right_jacobian_so3};
 
 /// One sample of a navigation solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,6 +47,51 @@ pub struct LocalNavSample {
     /// Covariance of (position E, N, U in m; attitude error about the body axes in rad,
     /// `R_mb,true ≈ R_mb · Exp(δθ)`): [`nav_covariance_in_map`] of the sample's.
     pub covariance: Option<Matrix6<f64>>,
+}
+
+/// The motion of the body over a short time offset `dt` (s) at constant velocity and angular
+/// rate: the displacement `v·dt` (map axes, m) and the attitude `R_mb(dt) = R_mb · Exp(ω_mb^b·dt)`
+/// (the rate about the body axes, rad/s). This is how a trajectory sample at the camera time
+/// becomes the pose at the INS time `t_ins = t_camera + dt` (the exposure-time model of the
+/// adjustment's `InsPose` residual and of direct georeferencing). The displacement is returned
+/// apart from the position so that a caller subtracting two large map coordinates can do so
+/// first and add the small terms afterwards.
+pub fn motion_over_time_offset(
+    vel_in_map: &Vector3<f64>,
+    rot_map_from_body: &Matrix3<f64>,
+    rate_in_body: &Vector3<f64>,
+    dt: f64,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    (
+        vel_in_map * dt,
+        rot_map_from_body * exp_so3(&(rate_in_body * dt)),
+    )
+}
+
+/// The INS (body origin) pose in a map frame: `point_in_map = pos_in_map + rot_map_from_body ·
+/// point_in_body`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPose {
+    /// m.
+    pub pos_in_map: Vector3<f64>,
+    pub rot_map_from_body: Matrix3<f64>,
+}
+
+impl LocalNavSample {
+    /// The pose `dt` seconds after the sample (`t_ins = t_camera + dt` when the sample is at the
+    /// camera time): `p + v·dt`, `R_mb · Exp(ω_mb^b·dt)` ([`motion_over_time_offset`]).
+    pub fn at_time_offset(&self, dt: f64) -> BodyPose {
+        let (displacement, rot_map_from_body) = motion_over_time_offset(
+            &self.vel_in_map,
+            &self.rot_map_from_body,
+            &self.rate_in_body,
+            dt,
+        );
+        BodyPose {
+            pos_in_map: self.pos_in_map + displacement,
+            rot_map_from_body,
+        }
+    }
 }
 
 /// A navigation covariance — position error (N, E, D, m) then attitude error about the N, E, D
@@ -308,6 +353,37 @@ mod tests {
         assert!(max_pos < 1e-3, "position {max_pos} m");
         assert!(max_vel < 1e-2, "velocity {max_vel} m/s");
         assert!(arcsec < 0.1, "attitude {arcsec}″");
+    }
+
+    #[test]
+    fn the_pose_at_a_time_offset_moves_along_the_velocity_and_turns_with_the_rate() {
+        let rot = exp_so3(&Vector3::new(0.1, -0.05, 1.2));
+        let sample = LocalNavSample {
+            time: 100.0,
+            pos_in_map: Vector3::new(1000.0, -200.0, 300.0),
+            rot_map_from_body: rot,
+            vel_in_map: Vector3::new(60.0, 5.0, -1.0),
+            rate_in_body: Vector3::new(0.0, 0.02, 0.1),
+            covariance: None,
+        };
+        let zero = sample.at_time_offset(0.0);
+        assert_eq!(zero.pos_in_map, sample.pos_in_map);
+        assert_eq!(zero.rot_map_from_body, rot);
+        let dt = 0.01;
+        let moved = sample.at_time_offset(dt);
+        assert!((moved.pos_in_map - Vector3::new(1000.6, -199.95, 299.99)).norm() < 1e-9);
+        // The body rate is the right-perturbation derivative: Log(R_mbᵀ R_mb(dt)) = ω·dt.
+        let turned = crate::log_so3(&(rot.transpose() * moved.rot_map_from_body));
+        assert!((turned - sample.rate_in_body * dt).norm() < 1e-15);
+        // There and back.
+        let back = LocalNavSample {
+            pos_in_map: moved.pos_in_map,
+            rot_map_from_body: moved.rot_map_from_body,
+            ..sample
+        }
+        .at_time_offset(-dt);
+        assert!((back.pos_in_map - sample.pos_in_map).norm() < 1e-12);
+        assert!((back.rot_map_from_body - rot).norm() < 1e-15);
     }
 
     #[test]

@@ -61,7 +61,7 @@ use orient_ins::ARCSEC;
 use std::collections::HashMap;
 
 use nalgebra::{Matrix3, Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
-use orient_ba::models::camera::{corrected_image_point, io, Affinity};
+use orient_ba::models::camera::{io, Affinity};
 use orient_ba::models::gnss_ins::InsPose;
 use orient_ba::models::network::{Camera, Image, Network, ObjectPoint, Observation, PointKind};
 use orient_ba::models::sensor_orientation::{Boresight, InsObservation};
@@ -430,12 +430,7 @@ pub fn direct_georeferencing(mission: &AimsMission, boresight: &Boresight) -> Ve
 
 /// The ray (origin, direction in map) of a sensor measurement in `image` with `camera`.
 fn ray(camera: &Camera, image: &Image, sensor_mm: [f64; 2]) -> (Point3<f64>, Vector3<f64>) {
-    let (xy, _) = corrected_image_point(&camera.iop, sensor_mm, camera.affinity);
-    let d_cam = Vector3::new(xy[0], xy[1], -camera.iop[io::C]);
-    (
-        image.centre_in_map,
-        image.rot_cam_from_map.inverse() * d_cam,
-    )
+    orient_calib::georef::image_ray(camera, image, sensor_mm)
 }
 
 /// The network of `points` (mission indices: tie points and control points) with `images`,

@@ -51,6 +51,16 @@ pub mod io {
     pub const SIZE: usize = 10;
     /// Names, in block order, for reports.
     pub const NAMES: [&str; SIZE] = ["c", "xp", "yp", "K1", "K2", "K3", "P1", "P2", "B1", "B2"];
+    /// Keys with their unit, in block order, for files (JSON calibration and reports): the
+    /// parameters are stored in these units (mm, and K1…P2 in the powers of mm of the module
+    /// doc, so that `k1` is in mm⁻² when `r` is in mm; B1, B2 unitless).
+    pub const KEYS: [&str; SIZE] = [
+        "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
+    ];
+    /// The unit of each parameter, in block order (`""`: unitless).
+    pub const UNITS: [&str; SIZE] = [
+        "mm", "mm", "mm", "mm^-2", "mm^-4", "mm^-6", "mm^-1", "mm^-1", "", "",
+    ];
 }
 
 /// Interior orientation in the block order of [`io`] (mm and the units of the module doc).
@@ -165,6 +175,21 @@ pub fn corrected_image_point(
     }
     jac[0][io::B2] = l[1];
     ([l[0] + shear * l[1], l[1]], jac)
+}
+
+/// The cam-frame ray `(x̄, ȳ, −c)` of a corrected (distortion-free) image point `(x̄, ȳ)` (mm,
+/// image frame) with principal distance `c` (mm): the direction from the projection centre to
+/// the object point, not normalised (the camera looks along −z).
+#[inline]
+pub fn ray_from_image_point(image_mm: [f64; 2], c_mm: f64) -> Vector3<f64> {
+    Vector3::new(image_mm[0], image_mm[1], -c_mm)
+}
+
+/// The cam-frame ray `(x̄ + Δx, ȳ + Δy, −c)` (mm, not normalised) of a sensor-frame measurement
+/// (mm): the corrected point of [`corrected_image_point`] and [`ray_from_image_point`].
+pub fn ray_in_cam(iop: &[f64], sensor_mm: [f64; 2], affinity: Affinity) -> Vector3<f64> {
+    let (xy, _) = corrected_image_point(iop, sensor_mm, affinity);
+    ray_from_image_point(xy, iop[io::C])
 }
 
 /// One measured image point in the sensor frame (mm), observed by one image.

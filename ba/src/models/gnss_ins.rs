@@ -45,9 +45,7 @@
 //! and estimated calibration use the same residual.
 
 use nalgebra::{Matrix3, Matrix4, Matrix6, SMatrix, UnitQuaternion, Vector3};
-use orient_ins::{
-    exp_so3, log_so3, quaternion_rotate, quaternion_rotate_jacobian, right_jacobian_inv_so3,
-};
+use orient_ins::{log_so3, quaternion_rotate, quaternion_rotate_jacobian, right_jacobian_inv_so3};
 
 use crate::error::{BaError, EvalError};
 use crate::residual::{JacobianSlots, Residual};
@@ -239,6 +237,26 @@ impl InsPose {
     pub fn sqrt_information(cov6: &Matrix6<f64>) -> Result<Matrix6<f64>, BaError> {
         sqrt_information_of("INS pose", cov6)
     }
+
+    /// The displacement `v·dt` (map, m) and attitude `R_mb(dt) = R_mb·Exp(ω·dt)` over the time
+    /// offset `dt` (s, `t_ins = t_camera + dt`): [`orient_ins::sampling::motion_over_time_offset`].
+    pub fn motion_over(&self, dt: f64) -> (Vector3<f64>, Matrix3<f64>) {
+        orient_ins::sampling::motion_over_time_offset(
+            &self.vel_in_map,
+            &self.rot_map_from_body.to_rotation_matrix().into_inner(),
+            &self.rate_in_body,
+            dt,
+        )
+    }
+
+    /// The INS pose at the exposure: `p(dt) = p + v·dt`, `R_mb(dt)` ([`Self::motion_over`]).
+    pub fn at_time_offset(&self, dt: f64) -> orient_ins::BodyPose {
+        let (displacement, rot_map_from_body) = self.motion_over(dt);
+        orient_ins::BodyPose {
+            pos_in_map: self.pos_ins_in_map + displacement,
+            rot_map_from_body,
+        }
+    }
 }
 
 impl Residual for InsPose {
@@ -264,12 +282,11 @@ impl Residual for InsPose {
         let shift = Vector3::from_column_slice(parameters[Self::SHIFT_IN_MAP]);
 
         let omega = self.rate_in_body;
-        let rot_mb_dt =
-            self.rot_map_from_body.to_rotation_matrix().into_inner() * exp_so3(&(omega * dt));
+        let (displacement, rot_mb_dt) = self.motion_over(dt);
         let rot_mb_dt_offset = rot_mb_dt * offset;
         // X0 − p first: both are large map coordinates, their difference is small and exact
         // enough, the dt terms are added to it.
-        let r_pos = (x0 - self.pos_ins_in_map) - (shift + self.vel_in_map * dt + rot_mb_dt_offset);
+        let r_pos = (x0 - self.pos_ins_in_map) - (shift + displacement + rot_mb_dt_offset);
         // E = R_mb(dt)ᵀ · R_mc · R_cb (body ← body).
         let rot_bm_dt = rot_mb_dt.transpose();
         let rot_mc = cam.rot.transpose();
@@ -494,7 +511,7 @@ impl Residual for RotationPrior {
 mod tests {
     use super::*;
     use crate::check_jacobians;
-    use orient_ins::rot_ned_from_enu;
+    use orient_ins::{exp_so3, rot_ned_from_enu};
 
     fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
         [q.w, q.i, q.j, q.k]

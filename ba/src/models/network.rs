@@ -45,6 +45,15 @@ pub struct Camera {
     pub affinity: Affinity,
 }
 
+impl Camera {
+    /// The cam-frame ray `(x̄ + Δx, ȳ + Δy, −c)` (mm, not normalised) of a sensor-frame
+    /// measurement (mm), with this camera's interior orientation and affinity
+    /// ([`super::camera::ray_in_cam`], DESIGN.md §3).
+    pub fn ray_in_cam(&self, sensor_mm: [f64; 2]) -> nalgebra::Vector3<f64> {
+        super::camera::ray_in_cam(&self.iop, sensor_mm, self.affinity)
+    }
+}
+
 /// An image: its camera and exterior orientation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Image {
@@ -568,13 +577,19 @@ impl Network {
 
         // S-transformation onto the approximations.
         let est: Vec<Point3<f64>> = net.points.iter().map(|p| p.position).collect();
-        let (scale, rot, shift) = similarity_fit(&est, &approx);
+        let similarity =
+            orient_ins::fit_similarity(&est, &approx).ok_or_else(|| BaError::ParameterBlock {
+                block: 0,
+                message: "the free network's points cannot be fitted onto their approximations \
+                          (coincident or non-finite points)"
+                    .into(),
+            })?;
         for p in &mut net.points {
-            p.position = Point3::from(scale * (rot * p.position.coords) + shift);
+            p.position = similarity.apply(&p.position);
         }
-        let rot_q = UnitQuaternion::from_matrix(&rot);
+        let rot_q = UnitQuaternion::from_matrix(&similarity.rot);
         for im in &mut net.images {
-            im.centre_in_map = Point3::from(scale * (rot * im.centre_in_map.coords) + shift);
+            im.centre_in_map = similarity.apply(&im.centre_in_map);
             im.rot_cam_from_map *= rot_q.inverse();
         }
 
@@ -838,47 +853,6 @@ fn spread_points(points: &[Point3<f64>]) -> Option<(usize, usize, usize)> {
     let axis = (points[b] - points[a]).normalize();
     let c = far(&|p| axis.cross(&(p - points[a])).norm())?;
     (axis.cross(&(points[c] - points[a])).norm() > 0.0).then_some((a, b, c))
-}
-
-/// The similarity `y ≈ s R x + t` fitting `x` onto `y` in least squares (Umeyama 1991).
-fn similarity_fit(
-    x: &[Point3<f64>],
-    y: &[Point3<f64>],
-) -> (f64, nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>) {
-    let n = x.len() as f64;
-    let mx = x
-        .iter()
-        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
-        / n;
-    let my = y
-        .iter()
-        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
-        / n;
-    let mut sigma = nalgebra::Matrix3::zeros();
-    let mut var_x = 0.0;
-    for (a, b) in x.iter().zip(y) {
-        let (dx, dy) = (a.coords - mx, b.coords - my);
-        sigma += dy * dx.transpose();
-        var_x += dx.norm_squared();
-    }
-    sigma /= n;
-    var_x /= n;
-    let svd = sigma.svd(true, true);
-    let (u, vt) = (svd.u.expect("requested"), svd.v_t.expect("requested"));
-    let mut d = nalgebra::Matrix3::identity();
-    if (u * vt).determinant() < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    let rot = u * d * vt;
-    let scale = (svd.singular_values.component_mul(&nalgebra::Vector3::new(
-        d[(0, 0)],
-        d[(1, 1)],
-        d[(2, 2)],
-    )))
-    .sum()
-        / var_x;
-    let shift = my - scale * rot * mx;
-    (scale, rot, shift)
 }
 
 #[cfg(test)]

@@ -2,14 +2,14 @@
 //! (integrated sensor orientation, seed §6.1, §8.2) and the weighting of its GPS/INS
 //! observations.
 
-use nalgebra::{Point3, UnitQuaternion, Vector3};
-use orient_ba::models::camera::{corrected_image_point, io, Affinity};
+use nalgebra::{Point3, UnitQuaternion};
+use orient_ba::models::camera::{io, Affinity};
 use orient_ba::models::gnss_ins::InsPose;
 use orient_ba::models::network::{
     Camera, Image, Network, ObjectPoint, Observation, PointKind as NetPointKind,
 };
 use orient_ba::models::sensor_orientation::InsObservation;
-use orient_calib::georef::GeorefPose;
+use orient_calib::georef::{image_ray, GeorefPose};
 use orient_calib::intersect;
 
 use super::{georef_pose, MobileMappingMission, PointKind};
@@ -177,13 +177,7 @@ pub fn range_calibration_network(
             PointKind::Tie if rays.len() >= 2 => {
                 let r: Vec<_> = rays
                     .iter()
-                    .map(|&(i, s)| {
-                        let (xy, _) = corrected_image_point(&iop, s, Affinity::Additive);
-                        let im = &net.images[i];
-                        let d =
-                            im.rot_cam_from_map.inverse() * Vector3::new(xy[0], xy[1], -iop[io::C]);
-                        (im.centre_in_map, d)
-                    })
+                    .map(|&(i, s)| image_ray(&net.cameras[0], &net.images[i], s))
                     .collect();
                 match intersect(&r) {
                     Ok(x) if !x.weak && x.behind.is_empty() => {
