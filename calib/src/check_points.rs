@@ -10,11 +10,13 @@
 //!    projection centre `X0` (DESIGN.md §3);
 //! 2. the geometric intersection of the rays ([`crate::intersect`], least squares over the
 //!    perpendicular distances);
-//! 3. (default, [`CheckPointOptions::refine`]) Gauss–Newton on the σ-weighted image residuals
+//! 3. (default, [`CheckPointOptions::refine`]) least squares on the σ-weighted image residuals
 //!    of the bundle (`orient_ba::models::camera::ImagePoint`, the same collinearity model) with
-//!    the orientations held fixed: `min Σ |rᵢ(X)|² / σᵢ²`. This is the estimate a bundle
-//!    adjustment gives a tie point for the same orientations, so a check point adjusted as a
-//!    free tie point (as DBAT does) is reproduced exactly;
+//!    the orientations held fixed: `min Σ |rᵢ(X)|² / σᵢ²`, solved by `orient_ba`'s
+//!    Levenberg–Marquardt (one `ObservedFromKnownImage` residual per observation, run to
+//!    rounding; running out of iterations is [`CheckPointResult::termination`], not an error).
+//!    This is the estimate a bundle adjustment gives a tie point for the same orientations, so
+//!    a check point adjusted as a free tie point (as DBAT does) is reproduced exactly;
 //! 4. `delta = estimated − reference` (DBAT's sign: its report's `Diff` is posterior − prior),
 //!    and the covariance `σ0² (Σ JᵢᵀJᵢ/σᵢ²)⁻¹` with `Jᵢ = ∂rᵢ/∂X` — the image σ propagated
 //!    through the intersection, the orientations taken as exact (so it is smaller than the σ
@@ -26,9 +28,12 @@
 //! Errors are [`CalibError`], naming the check point (and the observation or image).
 
 use nalgebra::{Matrix3, Point3, Vector3};
-use orient_ba::models::camera::ImagePoint;
+use orient_ba::models::camera::{io, ImagePoint};
 use orient_ba::models::network::{Network, Observation};
-use orient_ba::Residual;
+use orient_ba::{
+    BaError, EvalError, JacobianSlots, Options, Problem, Residual, ResidualBlock, Summary,
+    TerminationReason,
+};
 
 use crate::georef::image_ray;
 use crate::{intersect, CalibError};
@@ -46,7 +51,7 @@ pub struct CheckPointOptions {
     /// Refine the geometric intersection on the σ-weighted image residuals (see the module
     /// doc). Without it, `estimated` is the geometric intersection.
     pub refine: bool,
-    /// Gauss–Newton iterations of the refinement at most.
+    /// Levenberg–Marquardt iterations (steps tried) of the refinement at most.
     pub max_iterations: usize,
     /// The σ0 that scales the propagated covariance: 1 for the a priori σ of the image
     /// observations, the adjustment's a posteriori σ0 for an empirical one.
@@ -82,8 +87,11 @@ pub struct CheckPointResult {
     pub sigma: [f64; 3],
     /// RMS of the image residuals at `estimated` (mm, per coordinate, unweighted).
     pub image_rms_mm: f64,
-    /// Gauss–Newton iterations of the refinement (0 without it).
+    /// Levenberg–Marquardt iterations (steps tried) of the refinement (0 without it).
     pub iterations: usize,
+    /// Why the refinement stopped (`None` without it): a tolerance, or the iteration limit
+    /// ([`TerminationReason::is_converged`] tells).
+    pub termination: Option<TerminationReason>,
 }
 
 /// All check points of a network.
@@ -161,27 +169,12 @@ fn residual_at(
     o: &Observation,
     x: &Point3<f64>,
 ) -> Option<([f64; 2], [f64; 6])> {
-    let im = &network.images[o.image];
-    let cam = &network.cameras[im.camera];
-    let q = im.rot_cam_from_map.into_inner();
-    let res = ImagePoint {
-        sensor_mm: o.sensor_mm,
-        affinity: cam.affinity,
-    };
     let mut r = [0.0; 2];
     let mut j = [0.0; 6];
-    let mut slots = [None, None, None, Some(&mut j[..])];
-    res.evaluate(
-        &[
-            &cam.iop,
-            &[q.w, q.i, q.j, q.k],
-            im.centre_in_map.coords.as_slice(),
-            x.coords.as_slice(),
-        ],
-        &mut r,
-        Some(&mut slots),
-    )
-    .ok()?;
+    let mut slots = [Some(&mut j[..])];
+    ObservedFromKnownImage::new(network, o)
+        .evaluate(&[x.coords.as_slice()], &mut r, Some(&mut slots))
+        .ok()?;
     Some((r, j))
 }
 
@@ -288,30 +281,22 @@ fn evaluate_one(
         source: Box::new(CalibError::ParallelRays),
     };
     let mut x = geometric.point_in_map;
-    let mut iterations = 0;
+    let (mut iterations, mut termination) = (0, None);
     if options.refine {
-        let mut converged = false;
-        let mut last_step = f64::INFINITY;
-        while iterations < options.max_iterations {
-            let (n, g, _) = normals(network, obs, &x).map_err(behind)?;
-            let step = -n.cholesky().ok_or_else(singular)?.solve(&g);
-            x += step;
-            iterations += 1;
-            last_step = step.norm();
-            // The step below 1e-8 of the point's σ ((stepᵀ N step)^½), or at the rounding
-            // level of the coordinates (map coordinates of 10⁶ m round at ~1e-10 m).
-            if step.dot(&(n * step)) < 1e-16 || last_step <= 16.0 * f64::EPSILON * x.coords.norm() {
-                converged = true;
-                break;
+        // The start must be in front of every image (the solver needs it evaluable).
+        normals(network, obs, &x).map_err(behind)?;
+        let summary;
+        (x, summary) = refine(network, obs, &x, options.max_iterations).map_err(|source| {
+            CalibError::Solver {
+                task: format!("check point {id} refinement"),
+                source,
             }
+        })?;
+        if let TerminationReason::Failure(_) = summary.termination {
+            return Err(singular());
         }
-        if !converged {
-            return Err(CalibError::CheckPointNotConverged {
-                id,
-                iterations,
-                step: last_step,
-            });
-        }
+        iterations = summary.num_iterations();
+        termination = Some(summary.termination);
     }
     let (n, _, sum2) = normals(network, obs, &x).map_err(behind)?;
     let q = n.try_inverse().ok_or_else(singular)?;
@@ -326,7 +311,100 @@ fn evaluate_one(
         sigma: [0, 1, 2].map(|k| s0 * q[(k, k)].sqrt()),
         image_rms_mm: (sum2 / (2 * obs.len()) as f64).sqrt(),
         iterations,
+        termination,
     })
+}
+
+/// `min Σ |rᵢ(X)|²/σᵢ²` over the point `X` from `start` with the orientations and cameras held
+/// (`orient_ba`'s solver on [`ObservedFromKnownImage`] residuals weighted by `1/σᵢ`), run to
+/// rounding: parameter tolerance 16 ε of `|X|` (map coordinates of 10⁶ m round at ~1e-10 m),
+/// function tolerance 1e-15, gradient 1e-14; one thread.
+fn refine(
+    network: &Network,
+    obs: &[&Observation],
+    start: &Point3<f64>,
+    max_iterations: usize,
+) -> Result<(Point3<f64>, Summary), BaError> {
+    let mut problem = Problem::new();
+    let point = problem.add_parameter_block(start.coords.as_slice());
+    for o in obs {
+        let residual = ObservedFromKnownImage::new(network, o);
+        problem
+            .add_residual_block(ResidualBlock::new(residual, &[point]).with_sigma(o.sigma_mm))?;
+    }
+    let options = Options {
+        max_num_iterations: max_iterations,
+        function_tolerance: 1e-15,
+        parameter_tolerance: 16.0 * f64::EPSILON,
+        gradient_tolerance: 1e-14,
+        num_threads: 1,
+        ..Options::default()
+    };
+    let summary = orient_ba::solve(&mut problem, &options)?;
+    let x = problem.parameters(point);
+    Ok((Point3::new(x[0], x[1], x[2]), summary))
+}
+
+/// The image observation of an object point by a known image: [`ImagePoint`]'s backward
+/// collinearity residual (2, mm) with the camera's interior orientation, `rot_cam_from_map`
+/// (quaternion `[w, x, y, z]`) and the projection centre held as data. One block: the object
+/// point `X` in map (3). Fails to evaluate when the point is not in front of the camera.
+struct ObservedFromKnownImage {
+    point: ImagePoint,
+    iop: [f64; io::SIZE],
+    rot_cam_from_map: [f64; 4],
+    centre_in_map: [f64; 3],
+}
+
+impl ObservedFromKnownImage {
+    /// Observation `o` of `network` (its image and camera must exist).
+    fn new(network: &Network, o: &Observation) -> Self {
+        let im = &network.images[o.image];
+        let cam = &network.cameras[im.camera];
+        let q = im.rot_cam_from_map.into_inner();
+        Self {
+            point: ImagePoint {
+                sensor_mm: o.sensor_mm,
+                affinity: cam.affinity,
+            },
+            iop: cam.iop,
+            rot_cam_from_map: [q.w, q.i, q.j, q.k],
+            centre_in_map: im.centre_in_map.coords.into(),
+        }
+    }
+}
+
+const POINT_BLOCK: [usize; 1] = [3];
+
+impl Residual for ObservedFromKnownImage {
+    fn num_residuals(&self) -> usize {
+        2
+    }
+
+    fn parameter_block_sizes(&self) -> &[usize] {
+        &POINT_BLOCK
+    }
+
+    fn evaluate(
+        &self,
+        parameters: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<JacobianSlots<'_, '_>>,
+    ) -> Result<(), EvalError> {
+        let blocks = [
+            &self.iop[..],
+            &self.rot_cam_from_map[..],
+            &self.centre_in_map[..],
+            parameters[0],
+        ];
+        match jacobians {
+            None => self.point.evaluate(&blocks, residuals, None),
+            Some(jac) => {
+                let mut slots = [None, None, None, jac[0].as_deref_mut()];
+                self.point.evaluate(&blocks, residuals, Some(&mut slots))
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -334,7 +412,8 @@ mod tests {
     use super::*;
     use crate::test_support::look_at;
     use nalgebra::UnitQuaternion;
-    use orient_ba::models::camera::{corrected_image_point, io, Affinity};
+    use orient_ba::check_jacobians;
+    use orient_ba::models::camera::{corrected_image_point, Affinity};
     use orient_ba::models::network::{Camera, Image};
 
     /// Four nadir-ish images over a flat area, camera with distortion and model-3 affinity.
@@ -497,6 +576,44 @@ mod tests {
         )
         .unwrap();
         assert!((scaled.points[0].sigma[2] - 2.0 * a.sigma[2]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_known_image_residual_has_the_jacobian_of_its_differences() {
+        let net = network();
+        let truth = Point3::new(150.0, 100.0, 139.0);
+        for k in 0..4 {
+            let mut o = observe(&net, k, &truth, 0.003);
+            o.sensor_mm = [o.sensor_mm[0] + 0.01, o.sensor_mm[1] - 0.02];
+            let residual = ObservedFromKnownImage::new(&net, &o);
+            let check = check_jacobians(&residual, &[truth.coords.as_slice()], 1e-7).unwrap();
+            assert!(check.max_relative_error < 1e-6, "image {k}: {check:?}");
+        }
+    }
+
+    #[test]
+    fn running_out_of_iterations_is_a_termination_reason() {
+        let net = network();
+        let truth = Point3::new(150.0, 100.0, 139.0);
+        let mut obs: Vec<_> = (0..4).map(|k| observe(&net, k, &truth, 0.003)).collect();
+        obs[1].sensor_mm[0] += 0.01;
+        let check = [CheckPoint {
+            id: 5,
+            reference: truth,
+        }];
+        let options = CheckPointOptions {
+            max_iterations: 1,
+            ..CheckPointOptions::default()
+        };
+        let s = evaluate_check_points(&net, &check, &obs, &options).unwrap();
+        assert_eq!(s.points[0].iterations, 1);
+        assert_eq!(
+            s.points[0].termination,
+            Some(TerminationReason::MaxIterations)
+        );
+        let full =
+            evaluate_check_points(&net, &check, &obs, &CheckPointOptions::default()).unwrap();
+        assert!(full.points[0].termination.as_ref().unwrap().is_converged());
     }
 
     #[test]

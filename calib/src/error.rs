@@ -38,6 +38,13 @@ pub enum CalibError {
         "the pose refinement did not converge in {iterations} iterations (RMS residual {rms:.3e} rad)"
     )]
     NotConverged { iterations: usize, rms: f64 },
+    #[error("{task}: {source}")]
+    Solver {
+        /// The sub-problem (`resection refinement`, `check point 351 refinement`).
+        task: String,
+        #[source]
+        source: orient_ba::BaError,
+    },
     #[error("an intersection needs at least 2 rays, got {count}")]
     TooFewRays { count: usize },
     #[error("ray {index} has a non-finite origin or a zero / non-finite direction")]

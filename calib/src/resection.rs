@@ -26,8 +26,11 @@
 //!    among 6 rays spread over the field of view); every candidate is scored with all points by
 //!    a truncated sum of squared residuals; candidates that put a point behind its ray are
 //!    discarded.
-//! 3. **Refinement.** The best few distinct candidates are refined by Levenberg–Marquardt over
-//!    the 6 pose parameters (`R ← Exp(δφ)·R`, `X0 ← X0 + δX0`); the lowest final cost wins.
+//! 3. **Refinement.** The best few distinct candidates are refined by least squares over the 6
+//!    pose parameters with `orient_ba`'s Levenberg–Marquardt (one `RayResidual` per point,
+//!    `R` a unit quaternion with right perturbation, `X0` in coordinates centred on the points
+//!    and divided by their spread); the lowest final cost wins. Running out of iterations is a
+//!    termination reason ([`Resection::termination`]), not an error.
 //!
 //! # Residual
 //!
@@ -37,8 +40,13 @@
 //! radians to within θ³/3, and at the principal point of a frame camera it is exactly the
 //! normalized image error (`mm / c`). The caller scales by `c` for an image-plane figure.
 
-use nalgebra::{DMatrix, Matrix2x3, Matrix3, Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
-use orient_ins::{exp_so3, log_so3, nearest_rotation, skew};
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, Matrix2x3, Matrix3, Point3, Quaternion, UnitQuaternion, Vector2, Vector3};
+use orient_ba::{
+    BaError, EvalError, JacobianSlots, Options, Residual, So3Quaternion, Summary, TerminationReason,
+};
+use orient_ins::{log_so3, nearest_rotation, quaternion_rotate, quaternion_rotate_jacobian};
 
 use crate::CalibError;
 
@@ -90,7 +98,8 @@ impl CameraPose {
 /// Options of [`resect_with`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResectionOptions {
-    /// Levenberg–Marquardt iterations per candidate before [`CalibError::NotConverged`].
+    /// Levenberg–Marquardt iterations (steps tried) per candidate; running out of them is not
+    /// an error but [`Resection::termination`] `MaxIterations` (the pose reached is returned).
     pub max_iterations: usize,
 }
 
@@ -108,8 +117,11 @@ pub struct Resection {
     pub rms: f64,
     /// `|r_i| = tan θ_i` per point, in input order.
     pub residuals: Vec<f64>,
-    /// Levenberg–Marquardt iterations of the winning candidate.
+    /// Levenberg–Marquardt iterations (steps tried) of the winning candidate.
     pub iterations: usize,
+    /// Why the refinement of the winning candidate stopped (a tolerance, or the iteration
+    /// limit: [`TerminationReason::is_converged`] tells).
+    pub termination: TerminationReason,
 }
 
 /// [`resect_with`] with the default options.
@@ -184,7 +196,7 @@ pub fn resect_with(
     }
     let scale = point_spread(points_in_map)?;
     check_ray_spread(&rays)?;
-    let problem = Problem {
+    let problem = Rays {
         points: points_in_map,
         rays: &rays,
         bases: rays.iter().map(tangent_basis).collect(),
@@ -232,19 +244,19 @@ pub fn resect_with(
             starts.push(*pose);
         }
     }
-    let mut best: Option<(f64, CameraPose, usize)> = None;
+    let mut best: Option<(f64, CameraPose, Summary)> = None;
     let mut failure = None;
     for start in starts {
         match problem.refine(start, options.max_iterations) {
-            Ok((cost, pose, iterations)) => {
+            Ok((cost, pose, summary)) => {
                 if best.as_ref().is_none_or(|b| cost < b.0) {
-                    best = Some((cost, pose, iterations));
+                    best = Some((cost, pose, summary));
                 }
             }
             Err(e) => failure = failure.or(Some(e)),
         }
     }
-    let Some((cost, pose, iterations)) = best else {
+    let Some((cost, pose, summary)) = best else {
         return Err(failure.unwrap_or(CalibError::NoClosedFormSolution));
     };
     let residuals = (0..n)
@@ -258,7 +270,8 @@ pub fn resect_with(
         pose,
         rms: (cost / n as f64).sqrt(),
         residuals,
-        iterations,
+        iterations: summary.num_iterations(),
+        termination: summary.termination,
     })
 }
 
@@ -558,20 +571,35 @@ fn real_roots(a: &[f64]) -> Vec<f64> {
 }
 
 /// The data of one resection: object points, unit rays, their tangent bases, object scale.
-struct Problem<'a> {
+struct Rays<'a> {
     points: &'a [Point3<f64>],
     rays: &'a [Vector3<f64>],
     bases: Vec<Matrix2x3<f64>>,
     scale: f64,
 }
 
-impl Problem<'_> {
+/// The tangent-plane residual `r = Bᵀp / (uᵀp)` of the predicted ray `p` on the observed unit
+/// ray `u` (basis `B` of `u⊥`) and `∂r/∂p = (Bᵀ − r uᵀ) / (uᵀp)`; `None` when the point is not
+/// in front of its ray (`uᵀp ≤ 0`).
+fn tangent_residual(
+    basis: &Matrix2x3<f64>,
+    ray: &Vector3<f64>,
+    p: &Vector3<f64>,
+) -> Option<(Vector2<f64>, Matrix2x3<f64>)> {
+    let along = ray.dot(p);
+    if !(along > 0.0) {
+        return None;
+    }
+    let r = basis * p / along;
+    Some((r, (basis - r * ray.transpose()) / along))
+}
+
+impl Rays<'_> {
     /// The tangent-plane residual of point `i`, `None` when the point is not in front of its
     /// ray (`u · p ≤ 0`).
-    fn residual(&self, pose: &CameraPose, i: usize) -> Option<nalgebra::Vector2<f64>> {
+    fn residual(&self, pose: &CameraPose, i: usize) -> Option<Vector2<f64>> {
         let p = pose.point_in_cam(&self.points[i]);
-        let along = self.rays[i].dot(&p);
-        (along > 0.0).then(|| self.bases[i] * p / along)
+        tangent_residual(&self.bases[i], &self.rays[i], &p).map(|(r, _)| r)
     }
 
     /// The truncated cost `Σ min(|r_i|², cap)` (points behind count `cap`) and the number of
@@ -598,89 +626,148 @@ impl Problem<'_> {
             .sum()
     }
 
-    /// Normal equations `JᵀJ` and gradient `Jᵀr` at `pose`, for the perturbation
-    /// `R ← Exp(δφ)·R`, `X0 ← X0 + δX0`, `δ = (δφ, δX0)`.
-    fn normal_equations(&self, pose: &CameraPose) -> (Matrix6<f64>, Vector6<f64>) {
-        let mut jtj = Matrix6::zeros();
-        let mut jtr = Vector6::zeros();
-        for i in 0..self.points.len() {
-            let p = pose.point_in_cam(&self.points[i]);
-            let u = &self.rays[i];
-            let along = u.dot(&p);
-            let in_front = along > 0.0;
-            if !in_front {
-                continue;
-            }
-            let r = self.bases[i] * p / along;
-            // ∂r/∂p = (Bᵀ − r uᵀ) / (uᵀp); ∂p/∂δφ = −[p]×; ∂p/∂δX0 = −R.
-            let dr_dp = (self.bases[i] - r * u.transpose()) / along;
-            let mut jac = nalgebra::Matrix2x6::zeros();
-            jac.fixed_view_mut::<2, 3>(0, 0)
-                .copy_from(&(-dr_dp * skew(&p)));
-            jac.fixed_view_mut::<2, 3>(0, 3)
-                .copy_from(&(-dr_dp * pose.rot_cam_from_map));
-            jtj += jac.transpose() * jac;
-            jtr += jac.transpose() * r;
-        }
-        (jtj, jtr)
-    }
-
-    /// Levenberg–Marquardt from `start`: `(cost, pose, iterations)`.
+    /// Least squares over the 6 pose parameters from `start` by `orient_ba`'s solver
+    /// ([`RayResidual`] per point, the object space centred on the points and divided by their
+    /// spread so that the tolerances are relative to the object's size):
+    /// `(cost Σ|r_i|², pose, solver summary)`.
     fn refine(
         &self,
         start: CameraPose,
         max_iterations: usize,
-    ) -> Result<(f64, CameraPose, usize), CalibError> {
+    ) -> Result<(f64, CameraPose, Summary), CalibError> {
         let n = self.points.len();
-        let rms = |cost: f64| (cost / n as f64).sqrt();
-        let mut pose = start;
-        let Some(mut cost) = self.cost(&pose) else {
-            return Err(CalibError::BehindCamera { count: 1, total: n });
-        };
-        let mut lambda = 1e-4;
-        for iteration in 0..max_iterations {
-            if cost <= 1e-30 * n as f64 {
-                return Ok((cost, pose, iteration));
+        let centroid = self
+            .points
+            .iter()
+            .fold(Vector3::zeros(), |s, x| s + x.coords)
+            / n as f64;
+        let reduce = |x: &Point3<f64>| (x.coords - centroid) / self.scale;
+        let q = UnitQuaternion::from_matrix(&start.rot_cam_from_map);
+        let mut problem = orient_ba::Problem::new();
+        let rot = problem
+            .add_parameter_block_on(&[q.w, q.i, q.j, q.k], Arc::new(So3Quaternion))
+            .map_err(solver_error)?;
+        let centre = problem.add_parameter_block(reduce(&start.centre_in_map).as_slice());
+        for i in 0..n {
+            let residual = RayResidual {
+                point: reduce(&self.points[i]).into(),
+                ray: self.rays[i],
+                basis: self.bases[i],
+            };
+            problem
+                .add_residual(residual, &[rot, centre])
+                .map_err(solver_error)?;
+        }
+        let summary = match orient_ba::solve(&mut problem, &solver_options(max_iterations)) {
+            Ok(summary) => summary,
+            // The start itself cannot be evaluated: a point behind its ray.
+            Err(BaError::InitialEvaluation { .. }) => {
+                return Err(CalibError::BehindCamera { count: 1, total: n })
             }
-            let (jtj, jtr) = self.normal_equations(&pose);
-            let accepted = loop {
-                let mut damped = jtj;
-                for k in 0..6 {
-                    damped[(k, k)] += lambda * jtj[(k, k)].max(1e-12 * (1.0 + jtj.max()));
+            Err(source) => return Err(solver_error(source)),
+        };
+        // Only consecutive non-positive-definite steps end a solve without a result.
+        if let TerminationReason::Failure(_) = summary.termination {
+            return Err(CalibError::DegenerateRays);
+        }
+        let q = problem.parameters(rot);
+        let q = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+        let c = problem.parameters(centre);
+        let pose = CameraPose::new(
+            *q.to_rotation_matrix().matrix(),
+            Point3::from(centroid + Vector3::new(c[0], c[1], c[2]) * self.scale),
+        );
+        let cost = self
+            .cost(&pose)
+            .ok_or(CalibError::BehindCamera { count: 1, total: n })?;
+        Ok((cost, pose, summary))
+    }
+}
+
+/// An engine error of the refinement (not expected for valid input: the problem is built here).
+fn solver_error(source: BaError) -> CalibError {
+    CalibError::Solver {
+        task: "resection refinement".into(),
+        source,
+    }
+}
+
+/// The solver settings of the refinement: `orient_ba`'s Levenberg–Marquardt run to rounding
+/// (function tolerance 1e-15, parameter tolerance 1e-12 of the object's size and 1e-12 rad,
+/// gradient 1e-16) on one thread — a resection is small, and its pose is the start of a bundle
+/// adjustment.
+fn solver_options(max_iterations: usize) -> Options {
+    Options {
+        max_num_iterations: max_iterations,
+        function_tolerance: 1e-15,
+        parameter_tolerance: 1e-12,
+        gradient_tolerance: 1e-16,
+        num_threads: 1,
+        ..Options::default()
+    }
+}
+
+/// One ray of a resection as an `orient_ba` residual: the tangent-plane residual of the module
+/// doc (2, ≈ rad) of an object point `X` (map, reduced to the resection's centroid and spread)
+/// on its observed unit ray `u` (cam).
+///
+/// Blocks: `rot_cam_from_map` `R` as a unit quaternion `[w, x, y, z]` (4), the projection
+/// centre `X0` (3, reduced like `X`). `p = R (X − X0)`, `r = Bᵀp / (uᵀp)`;
+/// `∂r/∂q = ∂r/∂p · ∂(R(q) d)/∂q`, `∂r/∂X0 = −∂r/∂p · R`. Fails to evaluate when the point is not
+/// in front of its ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RayResidual {
+    point: Point3<f64>,
+    ray: Vector3<f64>,
+    basis: Matrix2x3<f64>,
+}
+
+const RAY_BLOCKS: [usize; 2] = [4, 3];
+
+impl Residual for RayResidual {
+    fn num_residuals(&self) -> usize {
+        2
+    }
+
+    fn parameter_block_sizes(&self) -> &[usize] {
+        &RAY_BLOCKS
+    }
+
+    fn evaluate(
+        &self,
+        parameters: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<JacobianSlots<'_, '_>>,
+    ) -> Result<(), EvalError> {
+        let (q, x0) = (parameters[0], parameters[1]);
+        let q = [q[0], q[1], q[2], q[3]];
+        let d = self.point.coords - Vector3::new(x0[0], x0[1], x0[2]);
+        let p = quaternion_rotate(&q, &d);
+        let Some((r, dr_dp)) = tangent_residual(&self.basis, &self.ray, &p) else {
+            return Err(EvalError::new("object point behind its ray"));
+        };
+        residuals.copy_from_slice(r.as_slice());
+        let Some(jac) = jacobians else {
+            return Ok(());
+        };
+        if let Some(j) = jac[0].as_deref_mut() {
+            let jq = dr_dp * quaternion_rotate_jacobian(&q, &d);
+            for i in 0..2 {
+                for k in 0..4 {
+                    j[i * 4 + k] = jq[(i, k)];
                 }
-                let step = damped.cholesky().map(|c| -c.solve(&jtr));
-                if let Some(step) = step.filter(|s| s.iter().all(|c| c.is_finite())) {
-                    let dphi = Vector3::new(step[0], step[1], step[2]);
-                    let dx0 = Vector3::new(step[3], step[4], step[5]);
-                    let trial = CameraPose::new(
-                        exp_so3(&dphi) * pose.rot_cam_from_map,
-                        pose.centre_in_map + dx0,
-                    );
-                    if let Some(trial_cost) = self.cost(&trial).filter(|c| *c <= cost) {
-                        break Some((trial, trial_cost, dphi.norm() + dx0.norm() / self.scale));
-                    }
-                }
-                lambda *= 10.0;
-                if lambda > 1e12 {
-                    break None;
-                }
-            };
-            // No step reduces the cost any more: stationary to rounding.
-            let Some((trial, trial_cost, step_norm)) = accepted else {
-                return Ok((cost, pose, iteration + 1));
-            };
-            let decrease = cost - trial_cost;
-            pose = trial;
-            cost = trial_cost;
-            lambda = (lambda * 0.1).max(1e-12);
-            if step_norm <= 1e-12 || decrease <= 1e-15 * cost {
-                return Ok((cost, pose, iteration + 1));
             }
         }
-        Err(CalibError::NotConverged {
-            iterations: max_iterations,
-            rms: rms(cost),
-        })
+        if let Some(j) = jac[1].as_deref_mut() {
+            for k in 0..3 {
+                let mut e = Vector3::zeros();
+                e[k] = 1.0;
+                let col = -(dr_dp * quaternion_rotate(&q, &e));
+                j[k] = col[0];
+                j[3 + k] = col[1];
+            }
+        }
+        Ok(())
     }
 }
 
@@ -688,6 +775,7 @@ impl Problem<'_> {
 mod tests {
     use super::*;
     use crate::test_support::{directions, look_at, rotation_error, Rng};
+    use orient_ins::exp_so3;
 
     fn sheet() -> Vec<Point3<f64>> {
         // The camcal control points 1001–1004.
@@ -712,13 +800,19 @@ mod tests {
             .iter()
             .map(|d| d.normalize())
             .collect();
-        let problem = Problem {
-            points,
-            rays: &rays,
-            bases: rays.iter().map(tangent_basis).collect(),
-            scale: 1.0,
-        };
-        let q = problem.normal_equations(truth).0.try_inverse().unwrap();
+        // JᵀJ for the perturbation R ← Exp(δφ)·R, X0 ← X0 + δX0: ∂p/∂δφ = −[p]×, ∂p/∂δX0 = −R.
+        let mut jtj = nalgebra::Matrix6::zeros();
+        for (x, u) in points.iter().zip(&rays) {
+            let p = truth.point_in_cam(x);
+            let (_, dr_dp) = tangent_residual(&tangent_basis(u), u, &p).unwrap();
+            let mut jac = nalgebra::Matrix2x6::zeros();
+            jac.fixed_view_mut::<2, 3>(0, 0)
+                .copy_from(&(-dr_dp * orient_ins::skew(&p)));
+            jac.fixed_view_mut::<2, 3>(0, 3)
+                .copy_from(&(-dr_dp * truth.rot_cam_from_map));
+            jtj += jac.transpose() * jac;
+        }
+        let q = jtj.try_inverse().unwrap();
         let rot = (q[(0, 0)] + q[(1, 1)] + q[(2, 2)]).sqrt() * sigma;
         let centre = (q[(3, 3)] + q[(4, 4)] + q[(5, 5)]).sqrt() * sigma;
         (rot, centre)
@@ -967,7 +1061,7 @@ mod tests {
     }
 
     #[test]
-    fn too_few_iterations_is_not_converged() {
+    fn running_out_of_iterations_is_a_termination_reason() {
         let points = sheet();
         let truth = look_at(Point3::new(2.0, -1.0, 2.0), Point3::new(0.5, 0.5, 0.0), 0.3);
         let mut rng = Rng::new(9);
@@ -975,11 +1069,17 @@ mod tests {
             .iter()
             .map(|d| rng.perturb(d, 1e-3))
             .collect();
+        // Against `orient_ba`'s rule the refinement used to fail here with `NotConverged`.
         let options = ResectionOptions { max_iterations: 0 };
-        match resect_with(&points, &d, &options) {
-            Err(CalibError::NotConverged { iterations: 0, rms }) => assert!(rms > 0.0),
-            other => panic!("expected NotConverged, got {other:?}"),
-        }
+        let r = resect_with(&points, &d, &options).unwrap();
+        assert_eq!(
+            (r.iterations, &r.termination),
+            (0, &TerminationReason::MaxIterations)
+        );
+        assert!(r.rms > 0.0);
+        let full = resect(&points, &d).unwrap();
+        assert!(full.termination.is_converged(), "{:?}", full.termination);
+        assert!(full.rms <= r.rms);
         let message = CalibError::NotConverged {
             iterations: 50,
             rms: 1e-3,
@@ -989,6 +1089,62 @@ mod tests {
             message.contains("did not converge in 50 iterations"),
             "{message}"
         );
+    }
+
+    #[test]
+    fn ray_residual_jacobians_match_central_differences() {
+        let truth = look_at(Point3::new(2.5, -1.2, 1.7), Point3::new(0.5, 0.5, 0.0), 0.7);
+        let q = UnitQuaternion::from_matrix(&truth.rot_cam_from_map);
+        let q = [q.w, q.i, q.j, q.k];
+        let x0 = truth.centre_in_map.coords;
+        for (k, point) in sheet().iter().enumerate() {
+            // An observed ray a little off the predicted one.
+            let ray = (truth.point_in_cam(point) + Vector3::new(0.01, -0.02, 0.015) * k as f64)
+                .normalize();
+            let residual = RayResidual {
+                point: *point,
+                ray,
+                basis: tangent_basis(&ray),
+            };
+            let check = orient_ba::check_jacobians(&residual, &[&q, x0.as_slice()], 1e-7).unwrap();
+            assert!(check.max_relative_error < 1e-6, "point {k}: {check:?}");
+        }
+    }
+
+    /// Wall time of `resect` (closed form + refinement of up to 4 candidates), for the choice
+    /// between `orient_ba`'s solver and a dedicated small one: run with
+    /// `cargo test --release -p orient-calib --lib resection_timing -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn resection_timing() {
+        let mut rng = Rng::new(21);
+        for n in [4usize, 12, 30, 100] {
+            let points: Vec<_> = if n == 4 { sheet() } else { cube(&mut rng, n) };
+            let cases: Vec<_> = oblique_poses()
+                .iter()
+                .map(|truth| {
+                    let d: Vec<_> = directions(truth, &points)
+                        .iter()
+                        .map(|d| rng.perturb(d, 1e-4))
+                        .collect();
+                    d
+                })
+                .collect();
+            let rounds = 20;
+            let start = std::time::Instant::now();
+            let mut iterations = 0;
+            for _ in 0..rounds {
+                for d in &cases {
+                    iterations += resect(&points, d).unwrap().iterations;
+                }
+            }
+            let calls = (rounds * cases.len()) as f64;
+            eprintln!(
+                "resection of {n:3} points: {:8.1} µs per call, {:.1} iterations of the winner",
+                start.elapsed().as_secs_f64() * 1e6 / calls,
+                iterations as f64 / calls
+            );
+        }
     }
 
     #[test]
