@@ -10,6 +10,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
+use orient_ins::processing::ProcessingOptions;
+use orient_io::ins_processing::InsPaths;
 
 mod adjust;
 mod calibrate;
@@ -115,8 +117,8 @@ enum Command {
         /// Error state: `aims` (seed: navigation, accelerometer bias and scale, gyro drift,
         /// gravity disturbance — 21), `kf-gins` (biases and scale factors — 21), `full` (27,
         /// with gyro scale, gravity and lever arm).
-        #[arg(long, default_value = "aims", value_parser = ["aims", "kf-gins", "full"])]
-        states: String,
+        #[arg(long, value_enum, default_value_t = ins::States::Aims)]
+        states: ins::States,
         /// Automatic zero-velocity updates whenever the IMU stands still (1 s of quiet
         /// specific force and rate, no horizontal acceleration, speed below 0.5 m/s; σ 2 mm/s).
         #[arg(long)]
@@ -125,7 +127,8 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Write an epoch every this many seconds (0: every IMU epoch).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = ProcessingOptions::default().output_interval_s,
+              value_parser = ins::output_interval)]
         output_interval: f64,
         /// GPS week written in the navigation result's first column.
         #[arg(long, default_value_t = 0)]
@@ -346,18 +349,22 @@ fn run(cli: Cli) -> Result<()> {
             output_interval,
             week,
             json,
-        } => ins::run(&ins::Request {
-            config: &config,
-            imu: imu.as_deref(),
-            gnss: gnss.as_deref(),
-            smooth,
-            states: &states,
-            zupt,
-            out: out.as_deref(),
-            output_interval,
+        } => ins::run(
+            &InsPaths {
+                config,
+                imu,
+                gnss,
+                out,
+            },
+            &ProcessingOptions {
+                selection: states.into(),
+                smooth,
+                zupt,
+                output_interval_s: output_interval,
+            },
             week,
             json,
-        })?,
+        )?,
         Command::Simulate {
             out,
             plan,

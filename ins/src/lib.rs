@@ -37,6 +37,7 @@ pub mod geodesy;
 pub mod integration;
 pub mod kalman;
 pub mod mechanization;
+pub mod processing;
 pub mod rotation;
 pub mod sampling;
 pub mod sensors;

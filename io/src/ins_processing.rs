@@ -1,0 +1,538 @@
+//! The file side of a GNSS/INS processing run (`orient ins`): a KF-GINS configuration and its
+//! IMU and GNSS text files → the filter's input ([`read_input`]); the processed solution
+//! ([`orient_ins::processing::process`]) → `navresult.nav` (KF-GINS navigation result),
+//! `sbet.out` and `smrmsg.out` ([`write_solution`]); and the run's summary as text or as a
+//! JSON-serialisable record ([`InsSummary`]), in display units (deg/h, mGal, ppm, arcseconds).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use orient_ins::error_state::StateSelection;
+use orient_ins::integration::{InitialState, IntegrationOptions, Measurement, MeasurementKind};
+use orient_ins::processing::{
+    body_kinematics, sensor_estimates, update_stats, Processed, SensorBlock,
+};
+use orient_ins::smoother::SolutionEpoch;
+use orient_ins::{ImuIncrement, NavState, ARCSEC};
+use serde::Serialize;
+
+use crate::kfgins::{find_imu_gaps, read_config, read_gnss, read_imu, write_nav, ImuGap};
+use crate::kfgins_filter::filter_setup;
+use crate::sbet::{write_sbet, write_smrmsg, SbetRecord, SmrmsgRecord};
+use crate::IoError;
+
+/// The files of a run: the configuration and what overrides its paths.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InsPaths {
+    /// The KF-GINS configuration (`.yaml`); its relative paths are resolved against its folder.
+    pub config: PathBuf,
+    /// IMU file instead of the configuration's `imupath`.
+    pub imu: Option<PathBuf>,
+    /// GNSS file instead of the configuration's `gnsspath`.
+    pub gnss: Option<PathBuf>,
+    /// Output folder instead of the configuration's `outputpath`.
+    pub out: Option<PathBuf>,
+}
+
+/// What [`read_input`] read: the filter's settings and initial state from the configuration,
+/// the IMU increments of the processing window, the GNSS fixes as position measurements.
+#[derive(Debug, Clone)]
+pub struct InsInput {
+    pub imu_path: PathBuf,
+    pub gnss_path: PathBuf,
+    /// The output folder (not created yet).
+    pub out: PathBuf,
+    /// The increments in `[starttime, endtime]` of the configuration.
+    pub imu: Vec<ImuIncrement>,
+    /// The gaps of `imu` at the configuration's `imudatarate`.
+    pub gaps: Vec<ImuGap>,
+    /// Fixes in the GNSS file.
+    pub gnss_in_file: usize,
+    pub measurements: Vec<Measurement>,
+    /// The filter settings of the configuration (AIMS state selection).
+    pub integration: IntegrationOptions,
+    /// The initial state at the first increment of `imu`.
+    pub initial: InitialState,
+    /// Wall-clock time of reading (s).
+    pub read_seconds: f64,
+}
+
+/// A path of the configuration, relative ones resolved against the configuration's folder.
+fn resolve(config: &Path, path: &str) -> PathBuf {
+    let p = Path::new(path);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        config.parent().unwrap_or(Path::new(".")).join(p)
+    }
+}
+
+/// Reads the configuration, the IMU file (cut to the configuration's time window, at least two
+/// increments) and the GNSS file of a run. Errors name the file, line and field.
+pub fn read_input(paths: &InsPaths) -> Result<InsInput, IoError> {
+    let clock = Instant::now();
+    let config = read_config(&paths.config)?;
+    let imu_path = paths
+        .imu
+        .clone()
+        .unwrap_or_else(|| resolve(&paths.config, &config.imu_path));
+    let gnss_path = paths
+        .gnss
+        .clone()
+        .unwrap_or_else(|| resolve(&paths.config, &config.gnss_path));
+    let out = match (&paths.out, &config.output_path) {
+        (Some(o), _) => o.clone(),
+        (None, Some(o)) => resolve(&paths.config, o),
+        (None, None) => {
+            return Err(IoError::Invalid {
+                file: paths.config.display().to_string(),
+                field: "outputpath".into(),
+                message: "no `outputpath` in the configuration and no output folder (--out) \
+                          given"
+                    .into(),
+            })
+        }
+    };
+    let all_imu = read_imu(&imu_path)?;
+    let gnss = read_gnss(&gnss_path)?;
+
+    // The processing window.
+    let start = config.start_time_s;
+    let end = config.end_time_s.unwrap_or(f64::INFINITY);
+    let window_error = |message: String| IoError::Invalid {
+        file: imu_path.display().to_string(),
+        field: "time".into(),
+        message,
+    };
+    let Some(first) = all_imu.iter().position(|r| r.time >= start - 1e-9) else {
+        return Err(window_error(format!(
+            "no IMU record at or after starttime {start} s (the file ends at {:.3} s)",
+            all_imu.last().map_or(f64::NAN, |r| r.time)
+        )));
+    };
+    let last = all_imu
+        .iter()
+        .rposition(|r| r.time <= end + 1e-9)
+        .unwrap_or(0);
+    if last < first + 1 {
+        return Err(window_error(format!(
+            "fewer than two IMU records in [{start}, {end}] s"
+        )));
+    }
+    let imu = all_imu[first..=last].to_vec();
+    let gaps = find_imu_gaps(&imu, config.imu_data_rate_hz);
+    let measurements = gnss.iter().map(|f| Measurement::Position(*f)).collect();
+    let (integration, initial) = filter_setup(&config, imu[0].time);
+    Ok(InsInput {
+        imu_path,
+        gnss_path,
+        out,
+        imu,
+        gaps,
+        gnss_in_file: gnss.len(),
+        measurements,
+        integration,
+        initial,
+        read_seconds: clock.elapsed().as_secs_f64(),
+    })
+}
+
+/// The files [`write_solution`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InsFiles {
+    pub nav: PathBuf,
+    pub sbet: PathBuf,
+    pub smrmsg: PathBuf,
+    /// Wall-clock time of writing (s).
+    pub write_seconds: f64,
+}
+
+/// Creates the output folder and writes `navresult.nav` (with GPS week `week` in its first
+/// column), `sbet.out` and `smrmsg.out` of the processed epochs.
+pub fn write_solution(
+    input: &InsInput,
+    processed: &Processed,
+    week: u32,
+) -> Result<InsFiles, IoError> {
+    let clock = Instant::now();
+    let out = &input.out;
+    std::fs::create_dir_all(out).map_err(|source| IoError::Write {
+        path: out.clone(),
+        source,
+    })?;
+    let nav = out.join("navresult.nav");
+    let states: Vec<NavState> = processed.epochs.iter().map(|e| e.state).collect();
+    write_nav(&nav, week, &states)?;
+    let (sbet_records, smrmsg_records) = sbet_records(&processed.epochs, &input.imu, processed);
+    let sbet = out.join("sbet.out");
+    let smrmsg = out.join("smrmsg.out");
+    write_sbet(&sbet, &sbet_records)?;
+    write_smrmsg(&smrmsg, &smrmsg_records)?;
+    Ok(InsFiles {
+        nav,
+        sbet,
+        smrmsg,
+        write_seconds: clock.elapsed().as_secs_f64(),
+    })
+}
+
+/// SBET and SMRMSG records of the solution. Velocities are written north, east, down with
+/// wander angle 0; the body accelerations and rates are those of
+/// [`orient_ins::processing::body_kinematics`]; attitude σ in arc-minutes.
+pub fn sbet_records(
+    epochs: &[SolutionEpoch],
+    imu: &[ImuIncrement],
+    processed: &Processed,
+) -> (Vec<SbetRecord>, Vec<SmrmsgRecord>) {
+    let kinematics = body_kinematics(epochs, imu, &processed.pass);
+    epochs
+        .iter()
+        .zip(&kinematics)
+        .map(|(ep, k)| {
+            let s = &ep.state;
+            let r = s.rot_nav_from_body.to_rotation_matrix();
+            let (roll, pitch, heading) =
+                orient_ins::roll_pitch_heading_from_rot_nav_from_body(r.matrix());
+            let (accel, rate) = (k.accel_in_body, k.rate_in_body);
+            let sbet = SbetRecord {
+                time: s.time,
+                lat: s.position.lat,
+                lon: s.position.lon,
+                alt: s.position.height,
+                vel_in_wander: [s.vel_in_ned.x, s.vel_in_ned.y, s.vel_in_ned.z],
+                roll,
+                pitch,
+                heading,
+                wander: 0.0,
+                accel_in_body: [accel.x, accel.y, accel.z],
+                rate_in_body: [rate.x, rate.y, rate.z],
+            };
+            let att = ep.sigma_roll_pitch_heading();
+            let smrmsg = SmrmsgRecord {
+                time: s.time,
+                sigma_pos_ned_m: [ep.sigma[0], ep.sigma[1], ep.sigma[2]],
+                sigma_vel_ned_m_per_s: [ep.sigma[3], ep.sigma[4], ep.sigma[5]],
+                sigma_roll_pitch_heading_arcmin: att.map(|a| a * ARCSEC / 60.0),
+            };
+            (sbet, smrmsg)
+        })
+        .unzip()
+}
+
+/// The name `orient ins --states` gives a selection (`aims`, `kf-gins`, `full`; `custom` for
+/// any other).
+pub fn selection_name(selection: &StateSelection) -> &'static str {
+    match *selection {
+        StateSelection::AIMS => "aims",
+        StateSelection::KF_GINS => "kf-gins",
+        StateSelection::FULL => "full",
+        _ => "custom",
+    }
+}
+
+/// The unit a sensor block is reported in and its factor from SI.
+fn display_unit(block: SensorBlock) -> (&'static str, f64) {
+    match block {
+        SensorBlock::GyroBias => ("deg/h", 180.0 / std::f64::consts::PI * 3600.0),
+        SensorBlock::AccelBias | SensorBlock::GravityDisturbance => ("mGal", 1e5),
+        SensorBlock::GyroScale | SensorBlock::AccelScale => ("ppm", 1e6),
+        SensorBlock::LeverArm => ("m", 1.0),
+    }
+}
+
+/// The summary of one run: what was read, processed and written.
+pub struct InsSummary<'a> {
+    pub input: &'a InsInput,
+    pub processed: &'a Processed,
+    pub files: &'a InsFiles,
+    /// The selection the run used (its name is printed).
+    pub selection: StateSelection,
+    pub zupt: bool,
+    pub output_interval_s: f64,
+}
+
+/// One sensor block of the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorJson {
+    pub unit: &'static str,
+    pub value: [f64; 3],
+    pub sigma: [f64; 3],
+}
+
+/// One IMU gap of the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct GapJson {
+    pub record: usize,
+    pub start: f64,
+    pub end: f64,
+    pub missing_samples: usize,
+    pub repair: &'static str,
+}
+
+/// σ at the last written epoch in the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct LastEpochJson {
+    pub time: f64,
+    pub sigma_pos_ned_m: [f64; 3],
+    pub sigma_vel_ned_m_per_s: [f64; 3],
+    pub sigma_roll_pitch_heading_arcsec: [f64; 3],
+}
+
+/// Wall-clock times of the JSON summary (s).
+#[derive(Debug, Clone, Serialize)]
+pub struct SecondsJson {
+    pub reading: f64,
+    pub forward: f64,
+    pub smoother: f64,
+    pub writing: f64,
+}
+
+/// The JSON summary of `orient ins --json` (serialise it with `serde_json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct InsSummaryJson {
+    pub imu_file: String,
+    pub gnss_file: String,
+    pub imu_increments: usize,
+    pub start_time: f64,
+    pub end_time: f64,
+    pub duration_s: f64,
+    pub states: &'static str,
+    pub state_dimension: usize,
+    pub state_names: Vec<String>,
+    pub imu_gaps: Vec<GapJson>,
+    pub gnss_fixes: usize,
+    pub gnss_outside_imu: usize,
+    pub gnss_accepted: usize,
+    pub gnss_refused: usize,
+    pub gnss_innovation_rms_ned_m: [f64; 3],
+    pub zupt_accepted: usize,
+    pub sensors: std::collections::BTreeMap<String, SensorJson>,
+    pub last_epoch: Option<LastEpochJson>,
+    pub smoothed: bool,
+    pub epochs_written: usize,
+    pub files: Vec<String>,
+    pub seconds: SecondsJson,
+}
+
+impl InsSummary<'_> {
+    /// The sensor blocks in display units: name, unit, value, σ.
+    fn sensor_blocks(&self) -> Vec<(&'static str, &'static str, [[f64; 3]; 2])> {
+        sensor_estimates(&self.processed.pass)
+            .into_iter()
+            .map(|e| {
+                let (unit, scale) = display_unit(e.block);
+                let (v, s) = (e.value, e.sigma);
+                (
+                    e.block.name(),
+                    unit,
+                    [
+                        [v.x * scale, v.y * scale, v.z * scale],
+                        [s.x * scale, s.y * scale, s.z * scale],
+                    ],
+                )
+            })
+            .collect()
+    }
+
+    fn states_line(&self) -> String {
+        let l = &self.processed.pass.layout;
+        let mut blocks = vec![
+            "position",
+            "velocity",
+            "attitude",
+            "gyro_bias",
+            "accel_bias",
+        ];
+        for (on, name) in [
+            (l.accel_scale, "accel_scale"),
+            (l.gyro_scale, "gyro_scale"),
+            (l.gravity, "gravity"),
+            (l.lever_arm, "lever_arm"),
+        ] {
+            if on.is_some() {
+                blocks.push(name);
+            }
+        }
+        format!(
+            "{} ({} states: {})",
+            selection_name(&self.selection),
+            l.dim,
+            blocks.join(", ")
+        )
+    }
+
+    fn first_time(&self) -> f64 {
+        self.input.imu.first().map_or(f64::NAN, |r| r.time)
+    }
+
+    fn last_time(&self) -> f64 {
+        self.input.imu.last().map_or(f64::NAN, |r| r.time)
+    }
+
+    fn duration(&self) -> f64 {
+        self.last_time() - self.first_time()
+    }
+
+    fn file_names(&self) -> [String; 3] {
+        [&self.files.nav, &self.files.sbet, &self.files.smrmsg].map(|p| p.display().to_string())
+    }
+
+    /// The text summary, one line per item.
+    pub fn text(&self) -> String {
+        let (input, pass) = (self.input, &self.processed.pass);
+        let mut t = String::new();
+        let gnss = update_stats(pass, MeasurementKind::Position);
+        let _ = writeln!(
+            t,
+            "orient ins: {:.1} s of IMU data from {} ({} increments, {:.3} – {:.3} s), {} GNSS fixes in {}",
+            self.duration(),
+            input.imu_path.display(),
+            input.imu.len(),
+            self.first_time(),
+            self.last_time(),
+            input.gnss_in_file,
+            input.gnss_path.display()
+        );
+        let _ = writeln!(t, "error state: {}", self.states_line());
+        match input
+            .gaps
+            .iter()
+            .max_by(|a, b| (a.end - a.start).total_cmp(&(b.end - b.start)))
+        {
+            None => {
+                let _ = writeln!(t, "IMU gaps: none");
+            }
+            Some(g) => {
+                let _ = writeln!(
+                    t,
+                    "IMU gaps: {} (longest {:.3} s before {:.3} s, {} samples missing) — each \
+                     integrated as one long interval",
+                    input.gaps.len(),
+                    g.end - g.start,
+                    g.end,
+                    g.missing_samples
+                );
+            }
+        }
+        let rms = gnss.innovation_rms_ned;
+        let _ = writeln!(
+            t,
+            "GNSS position updates: {} accepted, {} refused by the χ² gate (0.999), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m",
+            gnss.accepted, gnss.refused, pass.outside_imu, rms[0], rms[1], rms[2]
+        );
+        if self.zupt {
+            let z = update_stats(pass, MeasurementKind::ZeroVelocity);
+            let rms = z.innovation_rms_ned;
+            let _ = writeln!(
+                t,
+                "zero-velocity updates (automatic): {} accepted, {} refused; velocity RMS at them N {:.4} E {:.4} D {:.4} m/s",
+                z.accepted, z.refused, rms[0], rms[1], rms[2]
+            );
+        }
+        let _ = writeln!(t, "final sensor estimates (± 1σ):");
+        for (name, unit, [v, s]) in self.sensor_blocks() {
+            let _ = writeln!(
+                t,
+                "  {name:<20} {:>10.4} {:>10.4} {:>10.4}  ± {:.4} {:.4} {:.4} {unit}",
+                v[0], v[1], v[2], s[0], s[1], s[2]
+            );
+        }
+        if let Some(last) = self.processed.epochs.last() {
+            let a = last.sigma_roll_pitch_heading().map(|x| x * ARCSEC);
+            let _ = writeln!(
+                t,
+                "σ at the last epoch: position N {:.4} E {:.4} D {:.4} m, roll {:.2}″ pitch {:.2}″ heading {:.2}″",
+                last.sigma[0], last.sigma[1], last.sigma[2], a[0], a[1], a[2]
+            );
+        }
+        let [nav, sbet, smrmsg] = self.file_names();
+        let _ = writeln!(
+            t,
+            "solution: {} — {} epochs written ({}): {nav}, {sbet}, {smrmsg}",
+            if self.processed.smoothed {
+                "RTS smoothed"
+            } else {
+                "forward filter"
+            },
+            self.processed.epochs.len(),
+            if self.output_interval_s > 0.0 {
+                format!("every {} s", self.output_interval_s)
+            } else {
+                "every epoch".to_string()
+            },
+        );
+        let _ = writeln!(
+            t,
+            "time: reading {:.2} s, forward filter {:.2} s, {} {:.2} s, writing {:.2} s",
+            input.read_seconds,
+            self.processed.forward_seconds,
+            if self.processed.smoothed {
+                "smoother"
+            } else {
+                "solution"
+            },
+            self.processed.smooth_seconds,
+            self.files.write_seconds
+        );
+        t
+    }
+
+    /// The JSON summary.
+    pub fn json(&self) -> InsSummaryJson {
+        let (input, pass) = (self.input, &self.processed.pass);
+        let gnss = update_stats(pass, MeasurementKind::Position);
+        let sensors = self
+            .sensor_blocks()
+            .into_iter()
+            .map(|(name, unit, [value, sigma])| {
+                (name.to_string(), SensorJson { unit, value, sigma })
+            })
+            .collect();
+        let last_epoch = self.processed.epochs.last().map(|l| LastEpochJson {
+            time: l.state.time,
+            sigma_pos_ned_m: [l.sigma[0], l.sigma[1], l.sigma[2]],
+            sigma_vel_ned_m_per_s: [l.sigma[3], l.sigma[4], l.sigma[5]],
+            sigma_roll_pitch_heading_arcsec: l.sigma_roll_pitch_heading().map(|x| x * ARCSEC),
+        });
+        InsSummaryJson {
+            imu_file: input.imu_path.display().to_string(),
+            gnss_file: input.gnss_path.display().to_string(),
+            imu_increments: input.imu.len(),
+            start_time: self.first_time(),
+            end_time: self.last_time(),
+            duration_s: self.duration(),
+            states: selection_name(&self.selection),
+            state_dimension: pass.layout.dim,
+            state_names: pass.layout.names(),
+            imu_gaps: input
+                .gaps
+                .iter()
+                .map(|g| GapJson {
+                    record: g.record,
+                    start: g.start,
+                    end: g.end,
+                    missing_samples: g.missing_samples,
+                    repair: "integrated as one long interval",
+                })
+                .collect(),
+            gnss_fixes: input.gnss_in_file,
+            gnss_outside_imu: pass.outside_imu,
+            gnss_accepted: gnss.accepted,
+            gnss_refused: gnss.refused,
+            gnss_innovation_rms_ned_m: gnss.innovation_rms_ned,
+            zupt_accepted: update_stats(pass, MeasurementKind::ZeroVelocity).accepted,
+            sensors,
+            last_epoch,
+            smoothed: self.processed.smoothed,
+            epochs_written: self.processed.epochs.len(),
+            files: self.file_names().to_vec(),
+            seconds: SecondsJson {
+                reading: input.read_seconds,
+                forward: self.processed.forward_seconds,
+                smoother: self.processed.smooth_seconds,
+                writing: self.files.write_seconds,
+            },
+        }
+    }
+}
