@@ -12,6 +12,7 @@ use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
 use orient_ins::processing::ProcessingOptions;
 use orient_io::ins_processing::InsPaths;
+use orient_testranges::ins_simulation::InsSimulationSpec;
 
 mod adjust;
 mod calibrate;
@@ -151,23 +152,25 @@ enum Command {
         /// `--rate`, `--gnss-outage` do not apply) with the INS data set, a DBAT project
         /// (`project.xml`, nominal camera, ≤ 10 tie points per image, 2 GCPs, check points),
         /// `exposures.txt`, `eop_rph.csv`, `dem.asc` and `truth.json`.
-        #[arg(long, default_value = "airborne", value_parser = ["airborne", "land", "aims"])]
-        plan: String,
+        #[arg(long, value_enum, default_value_t = simulate::PlanArg::Airborne)]
+        plan: simulate::PlanArg,
         /// Length in minutes.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = InsSimulationSpec::default().minutes,
+              value_parser = simulate::minutes)]
         minutes: f64,
         /// IMU grade.
-        #[arg(long, default_value = "navigation", value_parser = ["navigation", "tactical", "mems"])]
-        grade: String,
+        #[arg(long, value_enum, default_value_t = simulate::GradeArg::Navigation)]
+        grade: simulate::GradeArg,
         /// IMU rate (Hz).
-        #[arg(long, default_value_t = 200.0)]
+        #[arg(long, default_value_t = InsSimulationSpec::default().imu_rate_hz,
+              value_parser = simulate::rate)]
         rate: f64,
         /// Seed of the sensor errors.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = InsSimulationSpec::default().seed)]
         seed: u64,
         /// GNSS outage `START:END` in seconds from the start (repeatable).
-        #[arg(long = "gnss-outage", value_name = "START:END")]
-        gnss_outages: Vec<String>,
+        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = simulate::outage)]
+        gnss_outages: Vec<(f64, f64)>,
     },
     /// Direct georeferencing (seed eq. 7) of a project's image points from GPS/INS
     /// orientations (`--sbet` + `--exposures`, or `--eop` + `--angles`) and a system
@@ -373,7 +376,18 @@ fn run(cli: Cli) -> Result<()> {
             rate,
             seed,
             gnss_outages,
-        } => simulate::run(&out, &plan, minutes, &grade, rate, seed, &gnss_outages)?,
+        } => simulate::run(
+            &out,
+            plan,
+            grade,
+            InsSimulationSpec {
+                minutes,
+                imu_rate_hz: rate,
+                seed,
+                gnss_outages,
+                ..InsSimulationSpec::default()
+            },
+        )?,
         Command::Georef {
             project,
             ins,

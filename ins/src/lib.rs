@@ -31,6 +31,7 @@
 
 pub mod alignment;
 pub mod crs;
+pub mod data_set;
 pub mod error_state;
 pub mod euler;
 pub mod geodesy;

@@ -45,6 +45,7 @@ pub mod dbat_write;
 pub mod dem;
 pub mod error;
 pub mod exposures;
+pub mod ins_data_set;
 pub mod ins_processing;
 pub mod interchange;
 pub mod kfgins;

@@ -34,17 +34,18 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use nalgebra::UnitQuaternion;
 use orient_ba::models::camera::io;
+use orient_ins::ARCSEC;
 use orient_io::dbat_write::{
     write_dbat_project, DbatCamera, DbatFileNames, DbatImagePointRecord, DbatImageRecord,
     DbatPointRecord, DbatProject,
 };
 use orient_io::dem::{write_esri_grid, EsriGrid};
+use orient_io::ins_data_set::write_ins_data_set;
 use orient_testranges::aims::{
     nominal_rot_body_from_cam, simulate, AimsMission, AimsSpec, PointKind,
 };
 use orient_testranges::aims_network::{select_gcps, select_tie_points, IsoSetup};
-
-use super::ARCSEC;
+use orient_testranges::ins_simulation::aims_ins_data_set;
 
 /// Cell size of the written DEM (m): bilinear interpolation of the mission's terrain
 /// (wavelengths ≥ 450 m) is then good to a few mm.
@@ -268,15 +269,8 @@ pub fn run(out: &Path, seed: u64) -> Result<()> {
     let spec = AimsSpec::default();
     let m = simulate(&spec, seed);
     let setup = IsoSetup::default();
-    super::write_ins_data_set(
-        out,
-        &m.imu,
-        &m.gnss,
-        &m.truth,
-        spec.imu_rate,
-        &spec.imu_grade,
-        spec.lever_arm_in_body,
-    )?;
+    let data = aims_ins_data_set(&m, &spec).context("the AIMS mission's INS data set")?;
+    write_ins_data_set(out, &data)?;
     let project = project(&m, &setup)?;
     let script = write_dbat_project(out, &project, &DbatFileNames::default())?;
 

@@ -20,6 +20,7 @@ pub mod aims;
 pub mod aims_network;
 pub mod bal_scene;
 pub mod circle_grid;
+pub mod ins_simulation;
 pub mod mobile_mapping;
 pub mod render;
 pub mod target_range;
