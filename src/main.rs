@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
 use orient_ins::processing::ProcessingOptions;
@@ -238,32 +238,52 @@ struct SolverArgs {
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Solver of the reduced camera system.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "dense-schur", "sparse-schur"])]
-    linear_solver: String,
+    #[arg(long, value_enum, default_value_t = LinearSolverArg::Auto)]
+    linear_solver: LinearSolverArg,
     /// Stop when |Δcost| ≤ tol · cost.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = Options::default().function_tolerance)]
     function_tolerance: f64,
     /// Stop when max |x − (x ⊞ −g)| ≤ tol.
-    #[arg(long, default_value_t = 1e-10)]
+    #[arg(long, default_value_t = Options::default().gradient_tolerance)]
     gradient_tolerance: f64,
     /// Stop when |Δx| ≤ tol · (|x| + tol).
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = Options::default().parameter_tolerance)]
     parameter_tolerance: f64,
     /// Most iterations (accepted and rejected steps).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = BAL_MAX_ITERATIONS)]
     max_iterations: usize,
     /// Print one JSON object instead of the iteration log and report.
     #[arg(long)]
     json: bool,
 }
 
+/// The iteration limit of `orient bal` and `orient demo-bal` (BAL problems from far-off starts
+/// need more than `Options::default()`'s 50).
+const BAL_MAX_ITERATIONS: usize = 100;
+
+/// `--linear-solver`: [`LinearSolverType`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LinearSolverArg {
+    Auto,
+    DenseSchur,
+    SparseSchur,
+}
+
+impl From<LinearSolverArg> for LinearSolverType {
+    fn from(a: LinearSolverArg) -> Self {
+        match a {
+            LinearSolverArg::Auto => LinearSolverType::Auto,
+            LinearSolverArg::DenseSchur => LinearSolverType::DenseSchur,
+            LinearSolverArg::SparseSchur => LinearSolverType::SparseSchur,
+        }
+    }
+}
+
 impl SolverArgs {
     fn options(&self) -> Result<Options> {
-        let linear_solver: LinearSolverType =
-            self.linear_solver.parse().map_err(anyhow::Error::msg)?;
         let options = Options {
             num_threads: self.threads,
-            linear_solver,
+            linear_solver: self.linear_solver.into(),
             function_tolerance: self.function_tolerance,
             gradient_tolerance: self.gradient_tolerance,
             parameter_tolerance: self.parameter_tolerance,

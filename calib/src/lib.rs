@@ -31,6 +31,7 @@
 //! Errors are [`CalibError`]; nothing here panics on user data.
 
 pub mod boresight;
+pub mod calibration_output;
 pub mod check_points;
 pub mod error;
 pub mod georef;

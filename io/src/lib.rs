@@ -39,6 +39,7 @@
 //!   frame as stored).
 
 pub mod bal;
+pub mod calibration_json;
 pub mod dbat;
 pub mod dbat_network;
 pub mod dbat_write;
