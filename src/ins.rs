@@ -30,7 +30,7 @@ impl From<States> for StateSelection {
 pub fn output_interval(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v >= 0.0 && v.is_finite() => Ok(v),
-        _ => Err(format!("--output-interval must be ≥ 0 s, got {text}")),
+        _ => Err(format!("must be ≥ 0 s, got {text}")),
     }
 }
 

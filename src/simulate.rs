@@ -55,7 +55,7 @@ pub fn outage(text: &str) -> Result<(f64, f64), String> {
     match parsed {
         Some((a, b)) if a.is_finite() && b.is_finite() && a < b => Ok((a, b)),
         _ => Err(format!(
-            "--gnss-outage must be START:END in seconds with START < END, got `{text}`"
+            "must be START:END in seconds with START < END, got `{text}`"
         )),
     }
 }
@@ -64,7 +64,7 @@ pub fn outage(text: &str) -> Result<(f64, f64), String> {
 pub fn minutes(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(m) if m > 0.0 && m <= 24.0 * 60.0 => Ok(m),
-        _ => Err(format!("--minutes must lie in (0, 1440], got {text}")),
+        _ => Err(format!("must lie in (0, 1440], got {text}")),
     }
 }
 
@@ -72,7 +72,7 @@ pub fn minutes(text: &str) -> Result<f64, String> {
 pub fn rate(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(r) if (1.0..=2000.0).contains(&r) => Ok(r),
-        _ => Err(format!("--rate must lie in [1, 2000] Hz, got {text}")),
+        _ => Err(format!("must lie in [1, 2000] Hz, got {text}")),
     }
 }
 

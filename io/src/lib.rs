@@ -46,6 +46,7 @@ pub mod dbat_write;
 pub mod dem;
 pub mod error;
 pub mod exposures;
+pub mod exposures_write;
 pub mod ins_data_set;
 pub mod ins_processing;
 pub mod interchange;

@@ -23,76 +23,34 @@
 //!
 //! * images `s{strip}i{index:02}` (ids 1…), path `images/<name>.tif` (no image files);
 //! * image points in pixels from the top-left corner (y down), σ 0.5 px: ≤ 10 tie points per
-//!   image ([`select_tie_points`]), the 2 GCPs ([`select_gcps`], σ 2 cm per axis), and every
-//!   check point seen in ≥ 2 images (the other 6 control points of the mission are left out);
+//!   image, the 2 GCPs (σ 2 cm per axis), and every check point seen in ≥ 2 images (the other 6
+//!   control points of the mission are left out; `orient_testranges::aims_user_data`);
 //! * the camera with the *nominal* IO: the truth + `IsoSetup::io_perturbation` (c + 0.05 mm,
 //!   xp, yp + 0.01 mm), distortion at its truth; c, xp, yp marked as estimated.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use nalgebra::UnitQuaternion;
-use orient_ba::models::camera::io;
 use orient_ins::ARCSEC;
+use orient_io::calibration_json::io_object;
 use orient_io::dbat_write::{
     write_dbat_project, DbatCamera, DbatFileNames, DbatImagePointRecord, DbatImageRecord,
     DbatPointRecord, DbatProject,
 };
 use orient_io::dem::{write_esri_grid, EsriGrid};
+use orient_io::exposures_write::{write_eop_rph_csv, write_exposures, EopRphRow};
 use orient_io::ins_data_set::write_ins_data_set;
-use orient_testranges::aims::{
-    nominal_rot_body_from_cam, simulate, AimsMission, AimsSpec, PointKind,
+use orient_testranges::aims::{nominal_rot_body_from_cam, simulate, AimsMission, AimsSpec};
+use orient_testranges::aims_network::IsoSetup;
+use orient_testranges::aims_user_data::{
+    eop_rows, image_name, project_points, terrain_grid, DEM_CELL_M, MOUNTING,
 };
-use orient_testranges::aims_network::{select_gcps, select_tie_points, IsoSetup};
 use orient_testranges::ins_simulation::aims_ins_data_set;
-
-/// Cell size of the written DEM (m): bilinear interpolation of the mission's terrain
-/// (wavelengths ≥ 450 m) is then good to a few mm.
-const DEM_CELL_M: f64 = 10.0;
-/// Margin of the DEM around the mission's ground points (m).
-const DEM_MARGIN_M: f64 = 150.0;
-/// The name of the nominal mounting of the mission (`orient adjust --mounting`).
-pub const MOUNTING: &str = "nadir-x-forward";
-
-/// The image name used in every file.
-pub fn image_name(m: &AimsMission, k: usize) -> String {
-    let im = &m.images[k];
-    format!("s{}i{:02}", im.strip, im.index_in_strip)
-}
-
-fn io_object(iop: &[f64; io::SIZE]) -> serde_json::Value {
-    const KEYS: [&str; io::SIZE] = [
-        "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
-    ];
-    let map: serde_json::Map<String, serde_json::Value> = KEYS
-        .iter()
-        .zip(iop)
-        .map(|(k, v)| ((*k).to_string(), (*v).into()))
-        .collect();
-    map.into()
-}
 
 /// The DBAT project of the mission (see the module doc).
 fn project(m: &AimsMission, setup: &IsoSetup) -> Result<DbatProject> {
-    let ties = select_tie_points(
-        m,
-        setup.max_tie_points_per_image,
-        setup.min_tie_points_per_image,
-        setup.min_rays,
-    );
-    let gcps = select_gcps(m, setup.num_gcps);
-    let mut rays = vec![0usize; m.points.len()];
-    for o in &m.observations {
-        rays[o.point] += 1;
-    }
-    let checks: Vec<usize> = (0..m.points.len())
-        .filter(|&p| m.points[p].kind == PointKind::Check && rays[p] >= 2)
-        .collect();
-    let mut member = vec![false; m.points.len()];
-    for &p in ties.iter().chain(&gcps).chain(&checks) {
-        member[p] = true;
-    }
+    let points = project_points(m, setup);
     let camera = setup.initial_camera(m);
     let pitch = m.pixel_pitch_mm;
     let size = [m.image_size_px[0] as u32, m.image_size_px[1] as u32];
@@ -136,7 +94,8 @@ fn project(m: &AimsMission, setup: &IsoSetup) -> Result<DbatProject> {
                 path: format!("images/{}.tif", image_name(m, k)),
             })
             .collect(),
-        control_points: gcps
+        control_points: points
+            .gcps
             .iter()
             .map(|&p| DbatPointRecord {
                 id: u64::from(m.points[p].id),
@@ -145,7 +104,8 @@ fn project(m: &AimsMission, setup: &IsoSetup) -> Result<DbatProject> {
                 sigma: Some(setup.gcp_sigma),
             })
             .collect(),
-        check_points: checks
+        check_points: points
+            .checks
             .iter()
             .map(|&p| DbatPointRecord {
                 id: u64::from(m.points[p].id),
@@ -157,7 +117,7 @@ fn project(m: &AimsMission, setup: &IsoSetup) -> Result<DbatProject> {
         image_points: m
             .observations
             .iter()
-            .filter(|o| member[o.point])
+            .filter(|o| points.member[o.point])
             .map(|o| DbatImagePointRecord {
                 image_id: o.image as u64 + 1,
                 point_id: u64::from(m.points[o.point].id),
@@ -167,37 +127,6 @@ fn project(m: &AimsMission, setup: &IsoSetup) -> Result<DbatProject> {
             })
             .collect(),
     })
-}
-
-/// The terrain as a grid over the ground points (± [`DEM_MARGIN_M`]).
-fn dem(m: &AimsMission) -> EsriGrid {
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &m.points {
-        for a in 0..2 {
-            lo[a] = lo[a].min(p.point_in_map[a]);
-            hi[a] = hi[a].max(p.point_in_map[a]);
-        }
-    }
-    let x0 = ((lo[0] - DEM_MARGIN_M) / DEM_CELL_M).floor() * DEM_CELL_M;
-    let y0 = ((lo[1] - DEM_MARGIN_M) / DEM_CELL_M).floor() * DEM_CELL_M;
-    let ncols = ((hi[0] + DEM_MARGIN_M - x0) / DEM_CELL_M).ceil() as usize + 1;
-    let nrows = ((hi[1] + DEM_MARGIN_M - y0) / DEM_CELL_M).ceil() as usize + 1;
-    let mut heights = Vec::with_capacity(ncols * nrows);
-    for r in 0..nrows {
-        let y = y0 + (nrows - 1 - r) as f64 * DEM_CELL_M;
-        for c in 0..ncols {
-            heights.push(m.spec.terrain_height(x0 + c as f64 * DEM_CELL_M, y));
-        }
-    }
-    EsriGrid {
-        ncols,
-        nrows,
-        x_west_centre: x0,
-        y_south_centre: y0,
-        cellsize: DEM_CELL_M,
-        nodata: None,
-        heights,
-    }
 }
 
 fn truth_json(m: &AimsMission, setup: &IsoSetup) -> serde_json::Value {
@@ -273,32 +202,31 @@ pub fn run(out: &Path, seed: u64) -> Result<()> {
     write_ins_data_set(out, &data)?;
     let project = project(&m, &setup)?;
     let script = write_dbat_project(out, &project, &DbatFileNames::default())?;
-
-    let mut exposures = String::from(
-        "# image  camera_time_s (GPS seconds, the camera's clock: t_ins = t_camera + time_offset)\n",
-    );
-    let mut eop = String::from("image,x,y,z,roll_deg,pitch_deg,heading_deg\n");
-    for (k, im) in m.images.iter().enumerate() {
-        let name = image_name(&m, k);
-        let _ = writeln!(exposures, "{name} {}", im.time_camera);
-        let p = im.nav_in_map.pos_in_map;
-        let (roll, pitch, heading) = orient_ins::roll_pitch_heading_from_rot_nav_from_body(
-            im.nav.rot_nav_from_body.to_rotation_matrix().matrix(),
-        );
-        let _ = writeln!(
-            eop,
-            "{name},{},{},{},{},{},{}",
-            p.x,
-            p.y,
-            p.z,
-            roll.to_degrees(),
-            pitch.to_degrees(),
-            heading.to_degrees()
-        );
-    }
-    orient_io::write_atomically(&out.join("exposures.txt"), exposures.as_bytes())?;
-    orient_io::write_atomically(&out.join("eop_rph.csv"), eop.as_bytes())?;
-    let grid = dem(&m);
+    let eop = eop_rows(&m);
+    let exposures: Vec<(String, f64)> = eop
+        .iter()
+        .map(|r| (r.name.clone(), r.time_camera))
+        .collect();
+    write_exposures(&out.join("exposures.txt"), &exposures)?;
+    let rows: Vec<EopRphRow> = eop
+        .into_iter()
+        .map(|r| EopRphRow {
+            name: r.name,
+            pos_in_map: r.pos_in_map.into(),
+            roll_pitch_heading: r.roll_pitch_heading,
+        })
+        .collect();
+    write_eop_rph_csv(&out.join("eop_rph.csv"), &rows)?;
+    let t = terrain_grid(&m);
+    let grid = EsriGrid {
+        ncols: t.ncols,
+        nrows: t.nrows,
+        x_west_centre: t.x_west_centre,
+        y_south_centre: t.y_south_centre,
+        cellsize: t.cellsize,
+        nodata: None,
+        heights: t.heights,
+    };
     write_esri_grid(&out.join("dem.asc"), &grid)?;
     let truth = serde_json::to_string_pretty(&truth_json(&m, &setup))?;
     orient_io::write_atomically(&out.join("truth.json"), truth.as_bytes())?;

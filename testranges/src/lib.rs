@@ -18,6 +18,7 @@
 
 pub mod aims;
 pub mod aims_network;
+pub mod aims_user_data;
 pub mod bal_scene;
 pub mod circle_grid;
 pub mod ins_simulation;
