@@ -7,9 +7,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use orient_ba::models::bal::BalProblem;
 use orient_ba::{IterationSummary, LinearSolverType, Options, Summary};
+use orient_ins::processing::ProcessingOptions;
+use orient_io::ins_processing::InsPaths;
+use orient_testranges::ins_simulation::InsSimulationSpec;
 
 mod adjust;
 mod calibrate;
@@ -78,8 +81,8 @@ enum Command {
         /// Error state: `aims` (seed: navigation, accelerometer bias and scale, gyro drift,
         /// gravity disturbance — 21), `kf-gins` (biases and scale factors — 21), `full` (27,
         /// with gyro scale, gravity and lever arm).
-        #[arg(long, default_value = "aims", value_parser = ["aims", "kf-gins", "full"])]
-        states: String,
+        #[arg(long, value_enum, default_value_t = ins::States::Aims)]
+        states: ins::States,
         /// Automatic zero-velocity updates whenever the IMU stands still (1 s of quiet
         /// specific force and rate, no horizontal acceleration, speed below 0.5 m/s; σ 2 mm/s).
         #[arg(long)]
@@ -88,7 +91,8 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Write an epoch every this many seconds (0: every IMU epoch).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = ProcessingOptions::default().output_interval_s,
+              value_parser = ins::output_interval)]
         output_interval: f64,
         /// GPS week written in the navigation result's first column.
         #[arg(long, default_value_t = 0)]
@@ -111,23 +115,25 @@ enum Command {
         /// `--rate`, `--gnss-outage` do not apply) with the INS data set, a DBAT project
         /// (`project.xml`, nominal camera, ≤ 10 tie points per image, 2 GCPs, check points),
         /// `exposures.txt`, `eop_rph.csv`, `dem.asc` and `truth.json`.
-        #[arg(long, default_value = "airborne", value_parser = ["airborne", "land", "aims"])]
-        plan: String,
+        #[arg(long, value_enum, default_value_t = simulate::PlanArg::Airborne)]
+        plan: simulate::PlanArg,
         /// Length in minutes.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = InsSimulationSpec::default().minutes,
+              value_parser = simulate::minutes)]
         minutes: f64,
         /// IMU grade.
-        #[arg(long, default_value = "navigation", value_parser = ["navigation", "tactical", "mems"])]
-        grade: String,
+        #[arg(long, value_enum, default_value_t = simulate::GradeArg::Navigation)]
+        grade: simulate::GradeArg,
         /// IMU rate (Hz).
-        #[arg(long, default_value_t = 200.0)]
+        #[arg(long, default_value_t = InsSimulationSpec::default().imu_rate_hz,
+              value_parser = simulate::rate)]
         rate: f64,
         /// Seed of the sensor errors.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = InsSimulationSpec::default().seed)]
         seed: u64,
         /// GNSS outage `START:END` in seconds from the start (repeatable).
-        #[arg(long = "gnss-outage", value_name = "START:END")]
-        gnss_outages: Vec<String>,
+        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = simulate::outage)]
+        gnss_outages: Vec<(f64, f64)>,
     },
     /// Direct georeferencing (seed eq. 7) of a project's image points from GPS/INS
     /// orientations (`--sbet` + `--exposures`, or `--eop` + `--angles`) and a system
@@ -159,32 +165,52 @@ struct SolverArgs {
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Solver of the reduced camera system.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "dense-schur", "sparse-schur"])]
-    linear_solver: String,
+    #[arg(long, value_enum, default_value_t = LinearSolverArg::Auto)]
+    linear_solver: LinearSolverArg,
     /// Stop when |Δcost| ≤ tol · cost.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = Options::default().function_tolerance)]
     function_tolerance: f64,
     /// Stop when max |x − (x ⊞ −g)| ≤ tol.
-    #[arg(long, default_value_t = 1e-10)]
+    #[arg(long, default_value_t = Options::default().gradient_tolerance)]
     gradient_tolerance: f64,
     /// Stop when |Δx| ≤ tol · (|x| + tol).
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = Options::default().parameter_tolerance)]
     parameter_tolerance: f64,
     /// Most iterations (accepted and rejected steps).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = BAL_MAX_ITERATIONS)]
     max_iterations: usize,
     /// Print one JSON object instead of the iteration log and report.
     #[arg(long)]
     json: bool,
 }
 
+/// The iteration limit of `orient bal` and `orient demo-bal` (BAL problems from far-off starts
+/// need more than `Options::default()`'s 50).
+const BAL_MAX_ITERATIONS: usize = 100;
+
+/// `--linear-solver`: [`LinearSolverType`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LinearSolverArg {
+    Auto,
+    DenseSchur,
+    SparseSchur,
+}
+
+impl From<LinearSolverArg> for LinearSolverType {
+    fn from(a: LinearSolverArg) -> Self {
+        match a {
+            LinearSolverArg::Auto => LinearSolverType::Auto,
+            LinearSolverArg::DenseSchur => LinearSolverType::DenseSchur,
+            LinearSolverArg::SparseSchur => LinearSolverType::SparseSchur,
+        }
+    }
+}
+
 impl SolverArgs {
     fn options(&self) -> Result<Options> {
-        let linear_solver: LinearSolverType =
-            self.linear_solver.parse().map_err(anyhow::Error::msg)?;
         let options = Options {
             num_threads: self.threads,
-            linear_solver,
+            linear_solver: self.linear_solver.into(),
             function_tolerance: self.function_tolerance,
             gradient_tolerance: self.gradient_tolerance,
             parameter_tolerance: self.parameter_tolerance,
@@ -246,18 +272,22 @@ fn run(cli: Cli) -> Result<()> {
             output_interval,
             week,
             json,
-        } => ins::run(&ins::Request {
-            config: &config,
-            imu: imu.as_deref(),
-            gnss: gnss.as_deref(),
-            smooth,
-            states: &states,
-            zupt,
-            out: out.as_deref(),
-            output_interval,
+        } => ins::run(
+            &InsPaths {
+                config,
+                imu,
+                gnss,
+                out,
+            },
+            &ProcessingOptions {
+                selection: states.into(),
+                smooth,
+                zupt,
+                output_interval_s: output_interval,
+            },
             week,
             json,
-        })?,
+        )?,
         Command::Simulate {
             out,
             plan,
@@ -266,7 +296,18 @@ fn run(cli: Cli) -> Result<()> {
             rate,
             seed,
             gnss_outages,
-        } => simulate::run(&out, &plan, minutes, &grade, rate, seed, &gnss_outages)?,
+        } => simulate::run(
+            &out,
+            plan,
+            grade,
+            InsSimulationSpec {
+                minutes,
+                imu_rate_hz: rate,
+                seed,
+                gnss_outages,
+                ..InsSimulationSpec::default()
+            },
+        )?,
         Command::Georef(args) => georef::run(&args)?,
         Command::Calibrate(args) => calibrate::run_args(&args, start)?,
         Command::Bal {

@@ -33,6 +33,7 @@
 //! user data.
 
 pub mod boresight;
+pub mod calibration_output;
 pub mod check_points;
 pub mod error;
 pub mod georef;

@@ -125,6 +125,9 @@ pub enum CameraProblem {
     /// Metashape's `f + b1` (px, the value), the focal length in x, is not > 0.
     #[error("f + b1 = {0} must be > 0")]
     FocalPlusB1NotPositive(f64),
+    /// An image side (px, the value) that does not fit in 32 bits.
+    #[error("{0} px does not fit in 32 bits")]
+    SideTooLarge(usize),
 }
 
 /// Settings of a refit.

@@ -35,6 +35,7 @@
 
 pub mod alignment;
 pub mod crs;
+pub mod data_set;
 pub mod error;
 pub mod error_state;
 pub mod euler;
@@ -42,6 +43,7 @@ pub mod geodesy;
 pub mod integration;
 pub mod kalman;
 pub mod mechanization;
+pub mod processing;
 pub mod rotation;
 pub mod sampling;
 pub mod sensors;

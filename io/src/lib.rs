@@ -40,14 +40,18 @@
 
 pub mod adjustment_json;
 pub mod bal;
+pub mod calibration_json;
 pub mod dbat;
 pub mod dbat_network;
 pub mod dbat_write;
 pub mod dem;
 pub mod error;
 pub mod exposures;
+pub mod exposures_write;
 pub mod georef_table;
+pub mod ins_data_set;
 pub mod ins_poses;
+pub mod ins_processing;
 pub mod interchange;
 pub mod kfgins;
 pub mod kfgins_filter;

@@ -18,8 +18,10 @@
 
 pub mod aims;
 pub mod aims_network;
+pub mod aims_user_data;
 pub mod bal_scene;
 pub mod circle_grid;
+pub mod ins_simulation;
 pub mod mobile_mapping;
 pub mod render;
 pub mod target_range;

@@ -318,12 +318,9 @@ impl Network {
                         1.0 / sigma[2],
                     ];
                     problem.add_residual_block(
-                        ResidualBlock::new(
-                            Prior::new(p.reference.coords.as_slice()),
-                            &[id],
-                        )
-                        .with_sqrt_information(w)
-                        .in_group(control_group),
+                        ResidualBlock::new(Prior::new(p.reference.coords.as_slice()), &[id])
+                            .with_sqrt_information(w)
+                            .in_group(control_group),
                     )?;
                 }
             }
