@@ -17,6 +17,7 @@ pub(crate) mod evaluate;
 pub(crate) mod layout;
 pub(crate) mod linear;
 pub(crate) mod schur;
+pub(crate) mod scratch;
 pub(crate) mod shared;
 pub(crate) mod small;
 
@@ -24,7 +25,7 @@ use crate::error::BaError;
 use crate::options::LinearSolverType;
 use crate::problem::Problem;
 
-use evaluate::ChunkScratch;
+use scratch::ChunkScratch;
 use layout::Layout;
 use linear::ReducedSolver;
 use schur::Schur;

@@ -557,7 +557,7 @@ mod tests {
 #[cfg(test)]
 mod camcal {
     use super::*;
-    use orient_ba::models::camera::{ray_in_cam, Affinity};
+    use orient_ba::models::camera::{ray_from_image_point, ray_in_cam, Affinity};
     use std::path::PathBuf;
 
     const WIDTH_PX: f64 = 2272.0;
@@ -604,7 +604,7 @@ mod camcal {
             images
                 .entry(im)
                 .or_default()
-                .insert(id, Vector3::new(x_mm, y_mm, -FOCAL_MM));
+                .insert(id, ray_from_image_point([x_mm, y_mm], FOCAL_MM));
         }
         images
     }

@@ -32,9 +32,7 @@ use serde_json::{json, Map, Value};
 use crate::IoError;
 
 /// The JSON keys of the IO parameters, in [`io`] order.
-pub const IO_KEYS: [&str; io::SIZE] = [
-    "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
-];
+pub const IO_KEYS: [&str; io::SIZE] = io::KEYS;
 
 /// The document of `adjustment` (see the module doc); `seconds` is the wall-clock time.
 pub fn adjustment_json(adjustment: &ProjectAdjustment, seconds: f64) -> Value {

@@ -13,9 +13,7 @@ use serde::Serialize;
 
 /// The JSON keys of the interior orientation `[c, xp, yp, K1, K2, K3, P1, P2, B1, B2]`
 /// (mm, mm, mm, mm⁻², mm⁻⁴, mm⁻⁶, mm⁻¹, mm⁻¹, 1, 1).
-pub const IO_KEYS: [&str; io::SIZE] = [
-    "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
-];
+pub const IO_KEYS: [&str; io::SIZE] = io::KEYS;
 
 /// The interior orientation as a JSON object keyed by [`IO_KEYS`].
 pub fn io_object(iop: &[f64; io::SIZE]) -> BTreeMap<&'static str, f64> {

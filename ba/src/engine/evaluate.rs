@@ -18,47 +18,12 @@ use rayon::prelude::*;
 use super::layout::{Layout, NONE};
 use super::shared::SharedMut;
 use super::small::{add_atv, add_av};
+use super::scratch::{ChunkScratch, Failure};
 use super::Engine;
 use crate::error::EvalError;
 use crate::loss::{Corrector, RobustLoss};
 use crate::problem::{BlockState, Problem};
 use crate::residual::MAX_BLOCKS_PER_RESIDUAL;
-
-/// An evaluation failure: the residual block and why.
-pub(crate) type Failure = (usize, EvalError);
-
-/// Per-chunk buffers and partial results.
-pub(crate) struct ChunkScratch {
-    /// Ambient Jacobians of non-Euclidean blocks, before projection.
-    ambient_jacobian: Vec<f64>,
-    /// One whitened Jacobian or residual being formed.
-    tmp: Vec<f64>,
-    /// A residual vector that is not stored (candidate evaluations), and `J δ`.
-    residual: Vec<f64>,
-    cost: f64,
-    /// `rᵀ J δ` and `|J δ|²` of the chunk.
-    model: [f64; 2],
-    failure: Option<Failure>,
-}
-
-impl ChunkScratch {
-    pub(crate) fn new(layout: &Layout) -> Self {
-        let max_tangent_cols = layout
-            .residuals
-            .iter()
-            .map(|r| r.jac.len().max(r.m))
-            .max()
-            .unwrap_or(0);
-        Self {
-            ambient_jacobian: vec![0.0; layout.max_ambient_jac_len],
-            tmp: vec![0.0; max_tangent_cols],
-            residual: vec![0.0; layout.max_m],
-            cost: 0.0,
-            model: [0.0; 2],
-            failure: None,
-        }
-    }
-}
 
 /// Evaluates residual block `ri` at `x`: writes the stored residual into `r` and, when `jac`
 /// is given, the stored slot Jacobians (the residual's range of the Jacobian storage).

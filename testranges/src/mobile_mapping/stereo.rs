@@ -7,23 +7,13 @@ use orient_ba::models::camera::{corrected_image_point, io, Affinity};
 use orient_ba::models::sensor_orientation::Boresight;
 use orient_calib::georef::GeorefPose;
 use orient_calib::intersect;
-use orient_ins::exp_so3;
 
 use super::{MapNavSample, MobileMappingMission, Part, PointKind, StereoPair};
 
 /// The GNSS/INS pose of an exposure with a boresight, the time offset applied to first order
 /// as in `orient_ba`'s `InsPose`: `p(dt) = p + v·dt`, `R_mb(dt) = R_mb·Exp(ω_mb^b·dt)`.
 pub fn georef_pose(nav: &MapNavSample, boresight: &Boresight) -> GeorefPose {
-    let dt = boresight.time_offset;
-    GeorefPose {
-        pos_ins_in_map: Point3::from(nav.pos_in_map + nav.vel_in_map * dt),
-        rot_map_from_body: nav.rot_map_from_body * exp_so3(&(nav.rate_in_body * dt)),
-        rot_body_from_cam: boresight
-            .rot_body_from_cam
-            .to_rotation_matrix()
-            .into_inner(),
-        offset_in_body: boresight.offset_in_body,
-    }
+    GeorefPose::at_exposure(nav, boresight)
 }
 
 /// A camera's system calibration for georeferencing: the boresight and, when known, the 7 × 7
