@@ -318,7 +318,8 @@ fn evaluate_one(
 /// `min Σ |rᵢ(X)|²/σᵢ²` over the point `X` from `start` with the orientations and cameras held
 /// (`orient_ba`'s solver on [`ObservedFromKnownImage`] residuals weighted by `1/σᵢ`), run to
 /// rounding: parameter tolerance 16 ε of `|X|` (map coordinates of 10⁶ m round at ~1e-10 m),
-/// function tolerance 1e-15, gradient 1e-14; one thread.
+/// no function tolerance (a relative cost change of 1e-15 still leaves ~1e-8 of σ), gradient
+/// 1e-14; one thread. This reproduces the Gauss–Newton fixed point to rounding.
 fn refine(
     network: &Network,
     obs: &[&Observation],
@@ -334,7 +335,7 @@ fn refine(
     }
     let options = Options {
         max_num_iterations: max_iterations,
-        function_tolerance: 1e-15,
+        function_tolerance: 0.0,
         parameter_tolerance: 16.0 * f64::EPSILON,
         gradient_tolerance: 1e-14,
         num_threads: 1,

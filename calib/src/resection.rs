@@ -693,13 +693,13 @@ fn solver_error(source: BaError) -> CalibError {
 }
 
 /// The solver settings of the refinement: `orient_ba`'s Levenberg–Marquardt run to rounding
-/// (function tolerance 1e-15, parameter tolerance 1e-12 of the object's size and 1e-12 rad,
+/// (no function tolerance, parameter tolerance 1e-12 of the object's size and 1e-12 rad,
 /// gradient 1e-16) on one thread — a resection is small, and its pose is the start of a bundle
 /// adjustment.
 fn solver_options(max_iterations: usize) -> Options {
     Options {
         max_num_iterations: max_iterations,
-        function_tolerance: 1e-15,
+        function_tolerance: 0.0,
         parameter_tolerance: 1e-12,
         gradient_tolerance: 1e-16,
         num_threads: 1,
