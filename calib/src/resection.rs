@@ -587,7 +587,7 @@ fn tangent_residual(
     p: &Vector3<f64>,
 ) -> Option<(Vector2<f64>, Matrix2x3<f64>)> {
     let along = ray.dot(p);
-    if !(along > 0.0) {
+    if along.is_nan() || along <= 0.0 {
         return None;
     }
     let r = basis * p / along;
