@@ -910,9 +910,9 @@ fn bad_input_gives_the_right_error_and_never_panics() {
     };
     assert!(run("valid", imu, &ms).is_ok());
 
-    documented_errors(&run, &opts, init, imu, &ms);
+    documented_errors(&run, opts.clone(), init, imu, ms.clone());
 
-    let hostile = hostile_cases(&opts, init, imu, &ms);
+    let hostile = hostile_cases(opts.clone(), init, imu, ms.clone());
     for (name, o, i, imu, ms) in &hostile {
         let r = run_guarded(name, o, i, imu, ms);
         println!(
@@ -936,10 +936,10 @@ type Run<'r> = dyn Fn(&str, &[orient_ins::ImuIncrement], &[Measurement]) -> Pass
 /// Each documented error of `run_forward` with its fields.
 fn documented_errors(
     run: &Run<'_>,
-    opts: &IntegrationOptions,
+    opts: IntegrationOptions,
     init: InitialState,
     imu: &[orient_ins::ImuIncrement],
-    ms: &[Measurement],
+    ms: Vec<Measurement>,
 ) {
     // Too few increments.
     assert_eq!(
@@ -978,7 +978,7 @@ fn documented_errors(
     ));
 
     // Measurements out of order.
-    let mut bad = ms.to_vec();
+    let mut bad = ms.clone();
     bad.swap(2, 3);
     assert_eq!(
         run("swapped measurements", imu, &bad).unwrap_err(),
@@ -1006,7 +1006,7 @@ fn documented_errors(
         run("NaN position σ", imu, &bad).unwrap_err(),
         IntegrationError::BadSigma { index: 5, time, sigma } if time == t5 && sigma.is_nan()
     ));
-    let mut bad = ms.to_vec();
+    let mut bad = ms.clone();
     bad.insert(
         6,
         Measurement::Velocity(GnssVelocity {
@@ -1024,7 +1024,7 @@ fn documented_errors(
         }
     );
     for sigma in [0.0, -1.0, f64::NAN] {
-        let mut bad = ms.to_vec();
+        let mut bad = ms.clone();
         bad.insert(0, Measurement::ZeroVelocity { time: 0.5, sigma });
         let err = run("bad ZUPT σ", imu, &bad).unwrap_err();
         assert!(
@@ -1077,20 +1077,20 @@ type Case<'a> = (
 /// Inputs outside the documented checks (non-finite fixes, dt, σ, options; measurements outside
 /// the IMU data or several in one interval): whatever comes back, no panic.
 fn hostile_cases(
-    opts: &IntegrationOptions,
+    opts: IntegrationOptions,
     init: InitialState,
     imu: &[orient_ins::ImuIncrement],
-    ms: &[Measurement],
+    ms: Vec<Measurement>,
 ) -> Vec<Case<'static>> {
     let nan_fix = {
-        let mut m = ms.to_vec();
+        let mut m = ms.clone();
         if let Measurement::Position(f) = &mut m[5] {
             f.position.lat = f64::NAN;
         }
         m
     };
     let far_fix = {
-        let mut m = ms.to_vec();
+        let mut m = ms.clone();
         if let Measurement::Position(f) = &mut m[5] {
             f.position.height = 1e300;
         }
@@ -1127,28 +1127,28 @@ fn hostile_cases(
         &opts,
         &init,
         edit_imu(&|v| v[100].dt = 0.0),
-        ms.to_vec(),
+        ms.clone(),
     );
     push(
         "negative dt",
         &opts,
         &init,
         edit_imu(&|v| v[100].dt = -0.005),
-        ms.to_vec(),
+        ms.clone(),
     );
     push(
         "1e300 Δv",
         &opts,
         &init,
         edit_imu(&|v| v[50].dvel.z = 1e300),
-        ms.to_vec(),
+        ms.clone(),
     );
     let mut i = init;
     i.sigma_pos_ned.x = f64::NAN;
-    push("NaN initial σ", &opts, &i, imu.to_vec(), ms.to_vec());
+    push("NaN initial σ", &opts, &i, imu.to_vec(), ms.clone());
     let mut i = init;
     i.state.position.lat = f64::NAN;
-    push("NaN initial latitude", &opts, &i, imu.to_vec(), ms.to_vec());
+    push("NaN initial latitude", &opts, &i, imu.to_vec(), ms.clone());
     let mut o = opts.clone();
     o.propagation_interval = 0.0;
     push(
@@ -1156,19 +1156,19 @@ fn hostile_cases(
         &o,
         &init,
         imu.to_vec(),
-        ms.to_vec(),
+        ms.clone(),
     );
     let mut o = opts.clone();
     o.propagation_interval = f64::NAN;
     o.smoother_interval = f64::NAN;
-    push("NaN intervals", &o, &init, imu.to_vec(), ms.to_vec());
+    push("NaN intervals", &o, &init, imu.to_vec(), ms.clone());
     let mut o = opts.clone();
     o.imu_noise.correlation_time = 0.0;
-    push("correlation time 0", &o, &init, imu.to_vec(), ms.to_vec());
+    push("correlation time 0", &o, &init, imu.to_vec(), ms.clone());
     let mut o = opts.clone();
     o.selection = StateSelection::FULL;
     o.lever_arm_sigma = f64::NAN;
-    push("NaN lever-arm σ", &o, &init, imu.to_vec(), ms.to_vec());
+    push("NaN lever-arm σ", &o, &init, imu.to_vec(), ms.clone());
     push(
         "measurements outside the IMU data",
         &opts,
