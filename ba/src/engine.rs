@@ -25,10 +25,10 @@ use crate::error::BaError;
 use crate::options::LinearSolverType;
 use crate::problem::Problem;
 
-use scratch::ChunkScratch;
 use layout::Layout;
 use linear::ReducedSolver;
 use schur::Schur;
+use scratch::ChunkScratch;
 
 /// The solver state of one problem: layout, current and candidate point, linearisation, Schur
 /// system and factorisation.

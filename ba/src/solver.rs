@@ -52,13 +52,7 @@ pub fn solve_with_callback(
     } else {
         options.num_threads
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| BaError::InvalidOption {
-            option: "num_threads",
-            message: format!("cannot start {threads} threads: {e}"),
-        })?;
+    let pool = thread_pool(threads)?;
     let (summary, x) = pool.install(|| minimize(problem, options, threads, callback))?;
     let mut offset = 0;
     for b in &mut problem.blocks {
@@ -67,6 +61,31 @@ pub fn solve_with_callback(
         offset += n;
     }
     Ok(summary)
+}
+
+/// The rayon pool of `threads` workers, started on first use and kept for later solves: a
+/// small problem (a resection, 6 unknowns) solves in far less time than a pool takes to start.
+fn thread_pool(threads: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, BaError> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS
+        .get_or_init(|| Mutex::new(HashMap::new()))
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(pool) = pools.get(&threads) {
+        return Ok(Arc::clone(pool));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| BaError::InvalidOption {
+            option: "num_threads",
+            message: format!("cannot start {threads} threads: {e}"),
+        })?;
+    let pool = Arc::new(pool);
+    pools.insert(threads, Arc::clone(&pool));
+    Ok(pool)
 }
 
 fn minimize(

@@ -7,10 +7,12 @@
 //! failures of the other modules (resection, intersection, bootstrap, check points, target
 //! images, DG) and the shared invalid option are variants of [`CalibError`] itself.
 
+use orient_ba::BaError;
 use thiserror::Error;
 
-pub use crate::image_calibration::ImageCalibrationError;
-pub use crate::model_conversion::{CameraProblem, ConversionError};
+/// Smallest accepted side of the refit grid of `crate::model_conversion` (the bound of
+/// [`ConversionError::GridTooSmall`]).
+pub const MIN_GRID: usize = 5;
 
 /// Why a computation of `orient-calib` failed.
 ///
@@ -212,4 +214,93 @@ pub enum CalibError {
         #[source]
         source: Box<CalibError>,
     },
+}
+
+/// Why a calibration from images failed (the detail of [`CalibError::ImageCalibration`]).
+/// Every variant names the image or the input; an invalid option is the crate's
+/// [`CalibError::InvalidOption`].
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ImageCalibrationError {
+    /// The range has `targets` targets, fewer than the `required` coded targets of one image.
+    #[error("the range has {targets} targets; a calibration needs many more")]
+    RangeTooSmall { targets: usize, required: usize },
+    #[error("a calibration needs at least {required} images, got {count}")]
+    TooFewImages { count: usize, required: usize },
+    #[error("image `{image}` is {width} × {height} px but `{first}` is {first_width} × {first_height} px: one camera, one image size")]
+    ImageSize {
+        image: String,
+        width: usize,
+        height: usize,
+        first: String,
+        first_width: usize,
+        first_height: usize,
+    },
+    #[error("image `{image}`: {coded} coded target(s) of the range identified, at least {required} are needed to orient it")]
+    TooFewCoded {
+        image: String,
+        coded: usize,
+        required: usize,
+    },
+    #[error("image `{image}` could not be resected from its coded targets: {source}")]
+    Resection {
+        image: String,
+        #[source]
+        source: Box<CalibError>,
+    },
+    #[error("adjustment ({stage}): {source}")]
+    Adjustment {
+        stage: &'static str,
+        #[source]
+        source: BaError,
+    },
+}
+
+/// Why a conversion failed (the detail of [`CalibError::Conversion`]).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConversionError {
+    /// A parameter of a camera is out of range (non-finite, focal length ≤ 0, empty image…).
+    #[error("invalid {model} camera: `{field}`: {problem}")]
+    InvalidCamera {
+        model: &'static str,
+        field: &'static str,
+        problem: CameraProblem,
+    },
+    /// The refit grid side (points) is below [`MIN_GRID`].
+    #[error("a refit grid of {0} × {0} points is too small: at least {MIN_GRID} per side")]
+    GridTooSmall(usize),
+    /// The source model's distortion cannot be inverted at a grid pixel (a fold of the
+    /// distortion inside the frame, or a ray behind the camera).
+    #[error("the {model} camera maps pixel ({u:.1}, {v:.1}) px to no ray")]
+    NoRay { model: &'static str, u: f64, v: f64 },
+    /// The fitted target projects a grid ray nowhere (a fold or pole of its distortion).
+    #[error("the refitted {model} camera does not project the ray of pixel ({u:.1}, {v:.1}) px")]
+    NoProjection { model: &'static str, u: f64, v: f64 },
+    #[error("refit: {0}")]
+    Solver(#[from] BaError),
+    /// The solver's [`TerminationReason::Failure`] message.
+    #[error("refit failed: {0}")]
+    Failed(String),
+}
+
+/// What is wrong with the camera parameter of [`ConversionError::InvalidCamera`].
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum CameraProblem {
+    /// A focal length or pixel pitch (the value) that is not finite or not > 0.
+    #[error("must be finite and > 0, got {0}")]
+    NotPositive(f64),
+    /// A parameter (the value) that is not finite.
+    #[error("must be finite, got {0}")]
+    NotFinite(f64),
+    /// An image of `width × height` px with no pixels.
+    #[error("{width} × {height} px is empty")]
+    EmptyImage { width: u32, height: u32 },
+    /// An OpenCV `distCoeffs` vector of this many values (4, 5, 8, 12 or 14 are defined).
+    #[error("{0} coefficients; OpenCV has 4, 5, 8, 12 or 14")]
+    CoefficientCount(usize),
+    /// Metashape's `f + b1` (px, the value), the focal length in x, is not > 0.
+    #[error("f + b1 = {0} must be > 0")]
+    FocalPlusB1NotPositive(f64),
+    /// An image side (px, the value) that does not fit in 32 bits.
+    #[error("{0} px does not fit in 32 bits")]
+    SideTooLarge(usize),
 }

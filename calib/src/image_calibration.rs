@@ -37,6 +37,7 @@
 //! the outer top-left corner, x right, y down; pixels with integers at pixel centres
 //! (`x_mm = (x_px + 0.5) · pitch`, [`crate::targets::grey`]).
 
+pub use crate::error::ImageCalibrationError;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
@@ -45,8 +46,7 @@ use orient_ba::models::camera::{io, ray_in_cam, sensor_point_from_ideal, Affinit
 use orient_ba::models::network::{
     AdjustmentResult, Camera, Image, Network, ObjectPoint, Observation, PointKind,
 };
-use orient_ba::{BaError, Options};
-use thiserror::Error;
+use orient_ba::Options;
 
 use crate::error::CalibError;
 use crate::resection::{resect, MIN_RESECTION_POINTS};
@@ -151,45 +151,6 @@ impl Default for ImageCalibrationOptions {
             },
         }
     }
-}
-
-/// Why a calibration from images failed (the detail of [`CalibError::ImageCalibration`]).
-/// Every variant names the image or the input; an invalid option is the crate's
-/// [`CalibError::InvalidOption`].
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum ImageCalibrationError {
-    /// The range has `targets` targets, fewer than the `required` coded targets of one image.
-    #[error("the range has {targets} targets; a calibration needs many more")]
-    RangeTooSmall { targets: usize, required: usize },
-    #[error("a calibration needs at least {required} images, got {count}")]
-    TooFewImages { count: usize, required: usize },
-    #[error("image `{image}` is {width} × {height} px but `{first}` is {first_width} × {first_height} px: one camera, one image size")]
-    ImageSize {
-        image: String,
-        width: usize,
-        height: usize,
-        first: String,
-        first_width: usize,
-        first_height: usize,
-    },
-    #[error("image `{image}`: {coded} coded target(s) of the range identified, at least {required} are needed to orient it")]
-    TooFewCoded {
-        image: String,
-        coded: usize,
-        required: usize,
-    },
-    #[error("image `{image}` could not be resected from its coded targets: {source}")]
-    Resection {
-        image: String,
-        #[source]
-        source: Box<CalibError>,
-    },
-    #[error("adjustment ({stage}): {source}")]
-    Adjustment {
-        stage: &'static str,
-        #[source]
-        source: BaError,
-    },
 }
 
 /// What happened in one image.

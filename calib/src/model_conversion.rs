@@ -49,17 +49,17 @@ pub use frame::{FrameCamera, PhotogrammetricTarget};
 pub use metashape::{metashape_param, MetashapeCamera};
 pub use opencv::{opencv_param, OpenCvCamera, OpenCvDistortion};
 
+pub use crate::error::{CameraProblem, ConversionError};
 use std::sync::Arc;
 
-use orient_ba::{BaError, Options, Problem, Residual, Subset, TerminationReason};
-use thiserror::Error;
+use orient_ba::{Options, Problem, Residual, Subset, TerminationReason};
 
 use crate::error::CalibError;
 
 /// Default side of the refit grid (50 × 50 points).
 pub const DEFAULT_GRID: usize = 50;
 /// Smallest accepted side of the refit grid.
-pub const MIN_GRID: usize = 5;
+pub use crate::error::MIN_GRID;
 /// A Newton inversion of a model (pixel → ray or ray → pixel) has converged when the image
 /// residual is below this (px).
 const INVERSION_TOLERANCE_PX: f64 = 1e-10;
@@ -78,56 +78,6 @@ pub trait PixelRayModel {
     fn pixel_from_ray(&self, ray: [f64; 2]) -> Option<[f64; 2]>;
     /// Checks the parameters (finite, focal length > 0, non-empty image).
     fn validate(&self) -> Result<(), CalibError>;
-}
-
-/// Why a conversion failed (the detail of [`CalibError::Conversion`]).
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum ConversionError {
-    /// A parameter of a camera is out of range (non-finite, focal length ≤ 0, empty image…).
-    #[error("invalid {model} camera: `{field}`: {problem}")]
-    InvalidCamera {
-        model: &'static str,
-        field: &'static str,
-        problem: CameraProblem,
-    },
-    /// The refit grid side (points) is below [`MIN_GRID`].
-    #[error("a refit grid of {0} × {0} points is too small: at least {MIN_GRID} per side")]
-    GridTooSmall(usize),
-    /// The source model's distortion cannot be inverted at a grid pixel (a fold of the
-    /// distortion inside the frame, or a ray behind the camera).
-    #[error("the {model} camera maps pixel ({u:.1}, {v:.1}) px to no ray")]
-    NoRay { model: &'static str, u: f64, v: f64 },
-    /// The fitted target projects a grid ray nowhere (a fold or pole of its distortion).
-    #[error("the refitted {model} camera does not project the ray of pixel ({u:.1}, {v:.1}) px")]
-    NoProjection { model: &'static str, u: f64, v: f64 },
-    #[error("refit: {0}")]
-    Solver(#[from] BaError),
-    /// The solver's [`TerminationReason::Failure`] message.
-    #[error("refit failed: {0}")]
-    Failed(String),
-}
-
-/// What is wrong with the camera parameter of [`ConversionError::InvalidCamera`].
-#[derive(Debug, Clone, Copy, PartialEq, Error)]
-pub enum CameraProblem {
-    /// A focal length or pixel pitch (the value) that is not finite or not > 0.
-    #[error("must be finite and > 0, got {0}")]
-    NotPositive(f64),
-    /// A parameter (the value) that is not finite.
-    #[error("must be finite, got {0}")]
-    NotFinite(f64),
-    /// An image of `width × height` px with no pixels.
-    #[error("{width} × {height} px is empty")]
-    EmptyImage { width: u32, height: u32 },
-    /// An OpenCV `distCoeffs` vector of this many values (4, 5, 8, 12 or 14 are defined).
-    #[error("{0} coefficients; OpenCV has 4, 5, 8, 12 or 14")]
-    CoefficientCount(usize),
-    /// Metashape's `f + b1` (px, the value), the focal length in x, is not > 0.
-    #[error("f + b1 = {0} must be > 0")]
-    FocalPlusB1NotPositive(f64),
-    /// An image side (px, the value) that does not fit in 32 bits.
-    #[error("{0} px does not fit in 32 bits")]
-    SideTooLarge(usize),
 }
 
 /// Settings of a refit.

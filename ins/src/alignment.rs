@@ -8,27 +8,12 @@
 //! gracefully: the gravity direction is matched exactly, the Earth-rate direction as far as it
 //! is perpendicular to it (gyrocompassing fails at the poles, where `ω_ie^n` is vertical).
 
+pub use crate::error::AlignmentError;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use crate::error::InsError;
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::mechanization::ImuIncrement;
-
-/// Why an alignment is not possible (the detail of [`InsError::Alignment`]).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum AlignmentError {
-    #[error("no IMU increments to average")]
-    NoData,
-    /// The mean specific force `|f^b|` (m/s², the field) is more than 5 % from normal gravity.
-    #[error("the mean specific force ({0:.3} m/s²) is far from gravity: the IMU is not at rest")]
-    NotStationary(f64),
-    /// The latitude (degrees, the field) is beyond ±89°.
-    #[error("the Earth rate is nearly vertical here (latitude {0:.2}°): no gyrocompassing")]
-    NearPole(f64),
-    /// The horizontal speed (m/s) is below the caller's minimum (m/s).
-    #[error("speed {speed:.2} m/s is below {min:.2} m/s: no heading from the velocity")]
-    TooSlow { speed: f64, min: f64 },
-}
 
 /// Orthonormal triad `[a, b, a × b]` with `b` made perpendicular to `a`.
 fn triad(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<Matrix3<f64>> {

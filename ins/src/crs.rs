@@ -32,6 +32,7 @@
 //! Heights are ellipsoidal (no geoid): a user with orthometric heights adds the geoid
 //! undulation first.
 
+pub use crate::error::CrsError;
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use crate::error::InsError;
@@ -55,29 +56,6 @@ pub enum Crs {
     /// UTM grid easting, northing (m) of `zone` (1–60) in the northern or southern
     /// hemisphere, ellipsoidal height (m).
     Utm { zone: u8, north: bool },
-}
-
-/// Why a CRS name or a coordinate cannot be converted (the detail of [`InsError::Crs`]).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum CrsError {
-    #[error("unknown coordinate system `{name}`: known are enu, geodetic, ecef, utm:ZONE[N|S] (e.g. utm:17N)")]
-    UnknownName { name: String },
-    #[error("UTM zone `{zone}` in `{name}`: the zone must be an integer 1–60 followed by N or S (e.g. utm:17N)")]
-    BadZone { name: String, zone: String },
-    #[error("coordinate {index} ({what}) is not finite: {value}")]
-    NotFinite {
-        index: usize,
-        what: &'static str,
-        value: f64,
-    },
-    #[error("latitude {lat_deg}° is outside [−90°, 90°]")]
-    LatitudeOutOfRange { lat_deg: f64 },
-    #[error("longitude {lon_deg}° is outside [−180°, 360°]")]
-    LongitudeOutOfRange { lon_deg: f64 },
-    #[error(
-        "UTM easting {easting} m is more than {max} m from the zone's central meridian (500 000 m)"
-    )]
-    EastingOutOfRange { easting: f64, max: f64 },
 }
 
 impl std::str::FromStr for Crs {

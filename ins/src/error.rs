@@ -21,12 +21,6 @@
 
 use thiserror::Error;
 
-pub use crate::alignment::AlignmentError;
-pub use crate::crs::CrsError;
-pub use crate::integration::IntegrationError;
-pub use crate::kalman::KalmanError;
-pub use crate::sampling::SamplingError;
-
 /// Why a computation of the navigation core failed: the detail enum of the module that
 /// refused, with the values, limits, indices and times involved.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -46,4 +40,120 @@ pub enum InsError {
     /// A trajectory's samples or a time to sample it at ([`crate::sampling`]).
     #[error(transparent)]
     Sampling(#[from] SamplingError),
+}
+
+/// Why an alignment is not possible (the detail of [`InsError::Alignment`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AlignmentError {
+    #[error("no IMU increments to average")]
+    NoData,
+    /// The mean specific force `|f^b|` (m/s², the field) is more than 5 % from normal gravity.
+    #[error("the mean specific force ({0:.3} m/s²) is far from gravity: the IMU is not at rest")]
+    NotStationary(f64),
+    /// The latitude (degrees, the field) is beyond ±89°.
+    #[error("the Earth rate is nearly vertical here (latitude {0:.2}°): no gyrocompassing")]
+    NearPole(f64),
+    /// The horizontal speed (m/s) is below the caller's minimum (m/s).
+    #[error("speed {speed:.2} m/s is below {min:.2} m/s: no heading from the velocity")]
+    TooSlow { speed: f64, min: f64 },
+}
+
+/// Why a filter step could not be done (the detail of [`InsError::Kalman`]). Shapes are
+/// `(rows, columns)`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KalmanError {
+    /// [`KalmanFilter::new`]: the covariance `P` is not `n × n` for a state `x` of `n`.
+    #[error("dimension mismatch: state {state} but covariance {rows}×{cols}")]
+    CovarianceDimension {
+        state: usize,
+        rows: usize,
+        cols: usize,
+    },
+    /// [`KalmanFilter::predict`]: `Φ` or `Q` is not `n × n`.
+    #[error("dimension mismatch: Φ {phi:?} and Q {q:?} for a state of {state}")]
+    PredictDimension {
+        phi: (usize, usize),
+        q: (usize, usize),
+        state: usize,
+    },
+    /// [`KalmanFilter::update`]: `H` is not `m × n` or `R` not `m × m` for `z` of `m`.
+    #[error("dimension mismatch: z {z}, H {h:?}, R {r:?} for a state of {state}")]
+    UpdateDimension {
+        z: usize,
+        h: (usize, usize),
+        r: (usize, usize),
+        state: usize,
+    },
+    #[error("the innovation covariance is singular")]
+    SingularInnovation,
+}
+
+/// Why the filter cannot run (the detail of [`InsError::Integration`]). Times in s, indices
+/// 0-based into the slices given to [`run_forward`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrationError {
+    /// Fewer than two IMU increments (the field: how many).
+    #[error("need at least two IMU increments, got {0}")]
+    TooFewIncrements(usize),
+    #[error("IMU increment {index} (t = {time:.6} s) does not advance time")]
+    ImuTimeNotIncreasing { index: usize, time: f64 },
+    #[error("measurement {index} (t = {time:.6} s) is earlier than the one before it")]
+    MeasurementsNotSorted { index: usize, time: f64 },
+    #[error("measurement {index} (t = {time:.6} s) has σ {sigma} ≤ 0 or not finite")]
+    BadSigma { index: usize, time: f64, sigma: f64 },
+    #[error("the initial state is at t = {state:.6} s but the IMU data start at {imu:.6} s")]
+    InitialTime { state: f64, imu: f64 },
+    #[error("non-finite value in {0}")]
+    NotFinite(NotFiniteValue),
+    /// A Kalman step of the filter failed.
+    #[error("filter: {0}")]
+    Kalman(#[from] KalmanError),
+}
+
+/// Which value of [`IntegrationError::NotFinite`] is NaN or infinite.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum NotFiniteValue {
+    /// An IMU increment's `dt`, `dtheta` or `dvel` (its index and time, s).
+    #[error("IMU increment {index} (t = {time:.6} s)")]
+    ImuIncrement { index: usize, time: f64 },
+    /// The time of a measurement (its index).
+    #[error("the time of measurement {index}")]
+    MeasurementTime { index: usize },
+    /// The error-state correction of an update at `time` (s).
+    #[error("the correction at t = {time:.6} s")]
+    Correction { time: f64 },
+}
+
+/// Why a CRS name or a coordinate cannot be converted (the detail of [`InsError::Crs`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CrsError {
+    #[error("unknown coordinate system `{name}`: known are enu, geodetic, ecef, utm:ZONE[N|S] (e.g. utm:17N)")]
+    UnknownName { name: String },
+    #[error("UTM zone `{zone}` in `{name}`: the zone must be an integer 1–60 followed by N or S (e.g. utm:17N)")]
+    BadZone { name: String, zone: String },
+    #[error("coordinate {index} ({what}) is not finite: {value}")]
+    NotFinite {
+        index: usize,
+        what: &'static str,
+        value: f64,
+    },
+    #[error("latitude {lat_deg}° is outside [−90°, 90°]")]
+    LatitudeOutOfRange { lat_deg: f64 },
+    #[error("longitude {lon_deg}° is outside [−180°, 360°]")]
+    LongitudeOutOfRange { lon_deg: f64 },
+    #[error(
+        "UTM easting {easting} m is more than {max} m from the zone's central meridian (500 000 m)"
+    )]
+    EastingOutOfRange { easting: f64, max: f64 },
+}
+
+/// Why a trajectory cannot be sampled at a time (the detail of [`InsError::Sampling`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SamplingError {
+    #[error("time {time:.6} s is outside the trajectory [{start:.6}, {end:.6}] s")]
+    OutsideTrajectory { time: f64, start: f64, end: f64 },
+    #[error("time {time:.6} s falls in a gap of {gap:.3} s (the largest allowed is {max:.3} s)")]
+    Gap { time: f64, gap: f64, max: f64 },
+    #[error("the trajectory's samples are not in increasing time at sample {index}")]
+    NotIncreasing { index: usize },
 }

@@ -14,6 +14,7 @@
 //! [`crate::smoother`]). Memory: one [`NavState`] (88 bytes) per IMU epoch plus
 //! `3·n²·8` bytes per kept epoch (10.6 kB for n = 21).
 
+pub use crate::error::{IntegrationError, NotFiniteValue};
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
 
 use crate::error::InsError;
@@ -22,7 +23,7 @@ use crate::error_state::{
     Transition,
 };
 use crate::geodesy::{Ellipsoid, Geodetic};
-use crate::kalman::{KalmanError, KalmanFilter, CHI2_999};
+use crate::kalman::{KalmanFilter, CHI2_999};
 use crate::mechanization::{mechanize, ImuIncrement, NavState};
 use crate::rotation::skew;
 use crate::sensors::GnssFix;
@@ -260,42 +261,6 @@ pub struct ForwardPass {
     pub outside_imu: usize,
     pub final_sensors: SensorEstimate,
     pub final_covariance: DMatrix<f64>,
-}
-
-/// Why the filter cannot run (the detail of [`InsError::Integration`]). Times in s, indices
-/// 0-based into the slices given to [`run_forward`].
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IntegrationError {
-    /// Fewer than two IMU increments (the field: how many).
-    #[error("need at least two IMU increments, got {0}")]
-    TooFewIncrements(usize),
-    #[error("IMU increment {index} (t = {time:.6} s) does not advance time")]
-    ImuTimeNotIncreasing { index: usize, time: f64 },
-    #[error("measurement {index} (t = {time:.6} s) is earlier than the one before it")]
-    MeasurementsNotSorted { index: usize, time: f64 },
-    #[error("measurement {index} (t = {time:.6} s) has σ {sigma} ≤ 0 or not finite")]
-    BadSigma { index: usize, time: f64, sigma: f64 },
-    #[error("the initial state is at t = {state:.6} s but the IMU data start at {imu:.6} s")]
-    InitialTime { state: f64, imu: f64 },
-    #[error("non-finite value in {0}")]
-    NotFinite(NotFiniteValue),
-    /// A Kalman step of the filter failed.
-    #[error("filter: {0}")]
-    Kalman(#[from] KalmanError),
-}
-
-/// Which value of [`IntegrationError::NotFinite`] is NaN or infinite.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum NotFiniteValue {
-    /// An IMU increment's `dt`, `dtheta` or `dvel` (its index and time, s).
-    #[error("IMU increment {index} (t = {time:.6} s)")]
-    ImuIncrement { index: usize, time: f64 },
-    /// The time of a measurement (its index).
-    #[error("the time of measurement {index}")]
-    MeasurementTime { index: usize },
-    /// The error-state correction of an update at `time` (s).
-    #[error("the correction at t = {time:.6} s")]
-    Correction { time: f64 },
 }
 
 /// The error of a Kalman step inside the filter (`filter: <the step's message>`); any other

@@ -9,6 +9,7 @@
 //!           distributed with dim(z) degrees of freedom; above the gate the update is refused.
 //! ```
 
+pub use crate::error::KalmanError;
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::InsError;
@@ -20,36 +21,6 @@ pub struct UpdateOutcome {
     pub mahalanobis2: f64,
     /// False when the gate refused the measurement (state and covariance unchanged).
     pub accepted: bool,
-}
-
-/// Why a filter step could not be done (the detail of [`InsError::Kalman`]). Shapes are
-/// `(rows, columns)`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum KalmanError {
-    /// [`KalmanFilter::new`]: the covariance `P` is not `n × n` for a state `x` of `n`.
-    #[error("dimension mismatch: state {state} but covariance {rows}×{cols}")]
-    CovarianceDimension {
-        state: usize,
-        rows: usize,
-        cols: usize,
-    },
-    /// [`KalmanFilter::predict`]: `Φ` or `Q` is not `n × n`.
-    #[error("dimension mismatch: Φ {phi:?} and Q {q:?} for a state of {state}")]
-    PredictDimension {
-        phi: (usize, usize),
-        q: (usize, usize),
-        state: usize,
-    },
-    /// [`KalmanFilter::update`]: `H` is not `m × n` or `R` not `m × m` for `z` of `m`.
-    #[error("dimension mismatch: z {z}, H {h:?}, R {r:?} for a state of {state}")]
-    UpdateDimension {
-        z: usize,
-        h: (usize, usize),
-        r: (usize, usize),
-        state: usize,
-    },
-    #[error("the innovation covariance is singular")]
-    SingularInnovation,
 }
 
 /// State and covariance of a (error-state) Kalman filter.

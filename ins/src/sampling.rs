@@ -11,6 +11,7 @@
 //!
 //! Times outside the samples and gaps longer than [`Trajectory::max_gap`] are errors.
 
+pub use crate::error::SamplingError;
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 
 use crate::error::InsError;
@@ -135,17 +136,6 @@ impl NavSample {
             covariance,
         }
     }
-}
-
-/// Why a trajectory cannot be sampled at a time (the detail of [`InsError::Sampling`]).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SamplingError {
-    #[error("time {time:.6} s is outside the trajectory [{start:.6}, {end:.6}] s")]
-    OutsideTrajectory { time: f64, start: f64, end: f64 },
-    #[error("time {time:.6} s falls in a gap of {gap:.3} s (the largest allowed is {max:.3} s)")]
-    Gap { time: f64, gap: f64, max: f64 },
-    #[error("the trajectory's samples are not in increasing time at sample {index}")]
-    NotIncreasing { index: usize },
 }
 
 /// A sampled navigation solution.

@@ -16,9 +16,9 @@
 use rayon::prelude::*;
 
 use super::layout::{Layout, NONE};
+use super::scratch::{ChunkScratch, Failure};
 use super::shared::SharedMut;
 use super::small::{add_atv, add_av};
-use super::scratch::{ChunkScratch, Failure};
 use super::Engine;
 use crate::error::EvalError;
 use crate::loss::{Corrector, RobustLoss};

@@ -8,6 +8,8 @@ use orient_ba::models::sensor_orientation::Boresight;
 use orient_calib::georef::GeorefPose;
 use orient_calib::intersect;
 
+use orient_ins::exp_so3;
+
 use super::{MapNavSample, MobileMappingMission, Part, PointKind, StereoPair};
 
 /// The GNSS/INS pose of an exposure with a boresight, the time offset applied to first order
