@@ -21,6 +21,7 @@ pub mod aims_network;
 pub mod aims_user_data;
 pub mod bal_scene;
 pub mod circle_grid;
+pub mod demo;
 pub mod ins_simulation;
 pub mod mobile_mapping;
 pub mod render;
