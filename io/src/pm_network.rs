@@ -479,8 +479,8 @@ fn add_marked_points(
             None => {
                 let p = new_point(
                     m.id,
-                    &object_by_id,
-                    &control_by_id,
+                    object_by_id,
+                    control_by_id,
                     to_map,
                     ef,
                     cf,
