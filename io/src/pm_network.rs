@@ -477,16 +477,7 @@ fn add_marked_points(
         let point = match point_index.get(&m.id) {
             Some(&i) => i,
             None => {
-                let p = new_point(
-                    m.id,
-                    object_by_id,
-                    control_by_id,
-                    to_map,
-                    ef,
-                    cf,
-                    m.line,
-                    k,
-                )?;
+                let p = new_point(m.id, object_by_id, control_by_id, to_map, ef, cf, m.line, k)?;
                 point_index.insert(m.id, network.points.len());
                 network.points.push(p);
                 network.points.len() - 1
