@@ -195,12 +195,7 @@ pub fn adjust_project(
     let mut points: Vec<(u64, &'static str, Point3<f64>)> = net
         .points
         .iter()
-        .filter(|p| {
-            matches!(
-                p.kind,
-                PointKind::ControlFixed | PointKind::ControlWeighted { .. }
-            )
-        })
+        .filter(|p| p.kind.is_control())
         .map(|p| (p.id, "control", p.position))
         .collect();
     let mut check_points = Vec::new();

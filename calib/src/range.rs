@@ -47,12 +47,7 @@ pub fn bootstrap(network: &mut Network, options: &NetworkOptions) -> Result<Boot
         .points
         .iter()
         .enumerate()
-        .filter(|(_, p)| {
-            matches!(
-                p.kind,
-                PointKind::ControlFixed | PointKind::ControlWeighted { .. }
-            )
-        })
+        .filter(|(_, p)| p.kind.is_control())
         .map(|(k, p)| (k, p.reference))
         .collect();
     let init: InitialNetwork<usize, usize> = initial_network(&rays, &control, options)?;

@@ -7,7 +7,7 @@ pub mod system_calibration;
 use std::fmt::Write;
 
 use orient_ba::models::camera::io;
-use orient_ba::models::network::{AdjustmentResult, Network, PointKind};
+use orient_ba::models::network::{AdjustmentResult, Network};
 use orient_ba::summary::sci;
 
 /// Image residuals listed in the report.
@@ -74,16 +74,7 @@ pub fn text_report(
     let mut s = String::new();
     let _ = writeln!(s, "orient adjustment report: {title}");
     let _ = writeln!(s);
-    let control = net
-        .points
-        .iter()
-        .filter(|p| {
-            matches!(
-                p.kind,
-                PointKind::ControlFixed | PointKind::ControlWeighted { .. }
-            )
-        })
-        .count();
+    let control = net.points.iter().filter(|p| p.kind.is_control()).count();
     let _ = writeln!(
         s,
         "Network: {} camera(s), {} images, {} object points ({} control), {} image observations",

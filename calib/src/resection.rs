@@ -1111,42 +1111,6 @@ mod tests {
         }
     }
 
-    /// Wall time of `resect` (closed form + refinement of up to 4 candidates), for the choice
-    /// between `orient_ba`'s solver and a dedicated small one: run with
-    /// `cargo test --release -p orient-calib --lib resection_timing -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn resection_timing() {
-        let mut rng = Rng::new(21);
-        for n in [4usize, 12, 30, 100] {
-            let points: Vec<_> = if n == 4 { sheet() } else { cube(&mut rng, n) };
-            let cases: Vec<_> = oblique_poses()
-                .iter()
-                .map(|truth| {
-                    let d: Vec<_> = directions(truth, &points)
-                        .iter()
-                        .map(|d| rng.perturb(d, 1e-4))
-                        .collect();
-                    d
-                })
-                .collect();
-            let rounds = 20;
-            let start = std::time::Instant::now();
-            let mut iterations = 0;
-            for _ in 0..rounds {
-                for d in &cases {
-                    iterations += resect(&points, d).unwrap().iterations;
-                }
-            }
-            let calls = (rounds * cases.len()) as f64;
-            eprintln!(
-                "resection of {n:3} points: {:8.1} µs per call, {:.1} iterations of the winner",
-                start.elapsed().as_secs_f64() * 1e6 / calls,
-                iterations as f64 / calls
-            );
-        }
-    }
-
     #[test]
     fn quartic_roots() {
         // (v − 1)(v − 2)(v + 3)(v² + 1) = v⁵ − 6v³ + 6v² − 7v + 6 has the real roots 1, 2, −3; leading zeros are trimmed.

@@ -30,7 +30,7 @@
 use std::str::FromStr;
 
 use nalgebra::{Matrix6, UnitQuaternion, Vector3};
-use orient_ba::models::network::{Camera, Image, Network, Observation, PointKind};
+use orient_ba::models::network::{Camera, Image, Network, Observation};
 pub use orient_ba::models::sensor_orientation::Mounting;
 use orient_ba::models::sensor_orientation::{Boresight, BoresightEstimate, InsObservation};
 use orient_ins::sampling::LocalNavSample;
@@ -253,10 +253,7 @@ pub fn attach(
     let boresight = initial_boresight(options, poses.has_motion)?;
     net.images = direct_georeferencing(&net.images, &poses.samples, &boresight);
     for p in &mut net.points {
-        if matches!(
-            p.kind,
-            PointKind::ControlFixed | PointKind::ControlWeighted { .. }
-        ) {
+        if p.kind.is_control() {
             p.position = p.reference;
         }
     }

@@ -77,6 +77,16 @@ pub enum PointKind {
     Datum { fixed: [bool; 3] },
 }
 
+impl PointKind {
+    /// A control point, fixed or weighted.
+    pub fn is_control(&self) -> bool {
+        matches!(
+            self,
+            PointKind::ControlFixed | PointKind::ControlWeighted { .. }
+        )
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectPoint {
     pub id: u64,
