@@ -6,7 +6,7 @@ use std::f64::consts::FRAC_PI_2;
 
 use orient_ins::trajectory::{Plan, Segment};
 
-use super::{MobileMappingSpec, Part};
+use super::spec::{MobileMappingSpec, Part};
 
 /// A plan under construction with the times of its segments.
 pub(super) struct Builder {
