@@ -149,14 +149,6 @@ pub enum CalibError {
     },
     #[error("check point {id} lies behind image(s) {images:?}")]
     CheckPointBehindCamera { id: u64, images: Vec<String> },
-    #[error(
-        "check point {id}: the refinement did not converge in {iterations} iterations (last step {step:.3e} map units)"
-    )]
-    CheckPointNotConverged {
-        id: u64,
-        iterations: usize,
-        step: f64,
-    },
     // Target images (detection and sub-pixel centroiding, `crate::targets`).
     #[error("image `{image}` could not be read: {message}")]
     ImageUnreadable { image: String, message: String },

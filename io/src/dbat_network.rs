@@ -77,36 +77,13 @@ impl DbatNetwork {
     /// network and, per check point (index order), its index in `network.points` (`None`
     /// for a check point seen by fewer than 2 images: a tie point with one ray is not
     /// determined; `orient_calib::evaluate_check_points` names it).
+    /// ([`orient_calib::project::with_check_points`]).
     pub fn network_with_check_points(&self) -> (Network, Vec<Option<usize>>) {
-        let mut network = self.network.clone();
-        let mut rays = vec![0usize; self.check_points.len()];
-        for o in &self.check_observations {
-            if let Some(n) = rays.get_mut(o.point) {
-                *n += 1;
-            }
-        }
-        let index: Vec<Option<usize>> = self
-            .check_points
-            .iter()
-            .zip(&rays)
-            .map(|((&id, &pos), &n)| {
-                (n >= 2).then(|| {
-                    network.points.push(ObjectPoint {
-                        id,
-                        position: Point3::origin(),
-                        reference: Point3::from(pos),
-                        kind: PointKind::Tie,
-                    });
-                    network.points.len() - 1
-                })
-            })
-            .collect();
-        for o in &self.check_observations {
-            if let Some(&Some(point)) = index.get(o.point) {
-                network.observations.push(Observation { point, ..*o });
-            }
-        }
-        (network, index)
+        orient_calib::project::with_check_points(
+            &self.network,
+            &self.check_point_list(),
+            &self.check_observations,
+        )
     }
 }
 
