@@ -1,7 +1,8 @@
 //! `orient adjust PROJECT`: read (a DBAT script or a PhotoModeler export, `orient_io`) → one
 //! library call (`orient_calib::project::adjust_project`: initial values, adjustment, check
-//! points, with GNSS/INS input the integrated sensor orientation) → the report (text:
-//! `orient_calib`, JSON: `orient_io::adjustment_json`), written only when everything succeeded.
+//! points, with GNSS/INS input the integrated sensor orientation) → the result document
+//! (`orient_io::adjustment_document`: the JSON, and the text report rendered from it), written
+//! only when everything succeeded.
 //! With `--control-crs` the control and check points come in geodetic, ECEF or UTM
 //! coordinates (`orient_io::user_crs`) and the adjusted ones go back to them.
 
@@ -13,9 +14,8 @@ use clap::{Args, ValueEnum};
 use orient_calib::project::{
     adjust_project, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
 };
-use orient_calib::{system_calibration_text, text_report};
 use orient_ins::crs::Crs;
-use orient_io::adjustment_json::adjustment_json;
+use orient_io::adjustment_document::AdjustmentDocument;
 use orient_io::ins_poses::resolve_mounting;
 use orient_io::output_dir::AdjustmentOutputs;
 use orient_io::user_crs::{self, UserCrs};
@@ -114,17 +114,10 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
         .with_context(|| path.display().to_string())?;
     let seconds = start.elapsed().as_secs_f64();
     let (net, result) = (&adjusted.network, &adjusted.result);
-    let mut text = text_report(&loaded.title, net, result, &adjusted.check_points, seconds);
-    let mut value = adjustment_json(&adjusted, seconds);
-    if let Some(system) = &adjusted.system {
-        text.push_str(&system_calibration_text(system));
-    }
-    if let Some(u) = &loaded.crs {
-        text.push_str(&u.text(&adjusted.points));
-        if let Some(obj) = value.as_object_mut() {
-            obj.insert("points_in_crs".into(), u.json(&adjusted.points));
-        }
-    }
+    let points_in_crs = loaded.crs.as_ref().map(|u| u.document(&adjusted.points));
+    let document = AdjustmentDocument::new(&loaded.title, &adjusted, points_in_crs, seconds);
+    let text = document.text();
+    let value = serde_json::to_value(&document)?;
     // Reports are written only now, after everything succeeded.
     if let Some(p) = &req.report {
         orient_io::write_atomically(p, text.as_bytes())?;

@@ -14,7 +14,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use orient_ba::models::camera::io;
-use orient_calib::calibration_output::{calibration_report, frame_camera, opencv_export};
+use orient_calib::calibration_output::{frame_camera, opencv_export};
 use orient_calib::image_calibration::{calibrate_from_detections, Datum, ImageCalibrationOptions};
 use orient_calib::targets::{detect_targets, DetectOptions, Detections, GreyImage, RejectReason};
 use orient_io::calibration_json::CalibrationJson;
@@ -165,15 +165,15 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     let refit = export.as_ref().map(|e| &e.refit);
     let seconds = start.elapsed().as_secs_f64();
     let range_name = args.range.display().to_string();
-    let text = calibration_report(
+    let document = CalibrationJson::new(
         &calibration,
-        args.images.len(),
         &range_name,
         args.pixel_mm.is_some(),
         refit,
         seconds,
     );
-    let value = serde_json::to_value(CalibrationJson::new(&calibration, refit, seconds))?;
+    let text = document.text();
+    let value = serde_json::to_value(&document)?;
     // Files only now, after everything succeeded; the folder first (it renders every file
     // before writing one, so a format that cannot be written leaves nothing behind).
     args.output.write(&AdjustmentOutputs {

@@ -58,13 +58,12 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use orient_calib::georef::points::{
-    error_summaries, georef_targets, georeference_points, GeorefErrorSummary, GeorefOptions,
-    GeorefPoints, PointSelection,
+    error_summaries, georef_targets, georeference_points, GeorefOptions, PointSelection,
 };
 use orient_calib::georef::{GeorefCamera, HeightGrid, Surface};
 use orient_calib::CalibError;
 use orient_io::adjustment_json::{read_system_calibration, SystemCalibrationFile};
-use orient_io::georef_table::{georef_csv, georef_json, write_georef_outputs, GeorefInputs};
+use orient_io::georef_table::{georef_csv, write_georef_outputs, GeorefDocument, GeorefInputs};
 
 use crate::gnss_ins_args::InsSourceArgs;
 
@@ -231,13 +230,19 @@ pub fn run(req: &GeorefArgs) -> Result<()> {
     let surface_text = surface
         .as_ref()
         .map_or_else(|| "none".to_string(), SurfaceInput::describe);
+    let project_name = project.display().to_string();
     let inputs = GeorefInputs {
+        project: &project_name,
         orientations: &poses.description,
         calibration: &cal.description,
         surface: &surface_text,
     };
-    let json = georef_json(&inputs, &points, &summaries, &names);
-    let report = text(req, &inputs, &points, &summaries);
+    let document = GeorefDocument::new(&inputs, &points, &summaries, &names);
+    let json = serde_json::to_string(&document)?;
+    let mut report = document.text();
+    if let Some(out) = &req.out {
+        let _ = writeln!(report, "results written to {}", out.display());
+    }
     if let Some(dir) = &req.out {
         let table = georef_csv(&points.rows, &names);
         write_georef_outputs(dir, &table, &json, &report)?;
@@ -267,44 +272,4 @@ fn point_error(
         _ => source.to_string(),
     };
     anyhow::anyhow!("{}: {kind} point {id}: {why}", project.display())
-}
-
-/// The text summary.
-fn text(
-    req: &GeorefArgs,
-    inputs: &GeorefInputs<'_>,
-    points: &GeorefPoints,
-    summaries: &[(&str, GeorefErrorSummary)],
-) -> String {
-    let rows = &points.rows;
-    let mut t = String::new();
-    let _ = writeln!(t, "orient georef: {}", req.project.display());
-    let _ = writeln!(t, "orientations: {}", inputs.orientations);
-    let _ = writeln!(t, "calibration: {}", inputs.calibration);
-    let _ = writeln!(t, "surface: {}", inputs.surface);
-    let n_int = rows.iter().filter(|r| r.method == "intersection").count();
-    let skipped = points.skipped_single_ray;
-    let _ = writeln!(
-        t,
-        "{} results: {n_int} points intersected, {} observations monoplotted{}",
-        rows.len(),
-        rows.len() - n_int,
-        if skipped > 0 {
-            format!(", {skipped} single-ray points skipped (no surface)")
-        } else {
-            String::new()
-        }
-    );
-    for (kind, s) in summaries {
-        let [e, sg, q] = [s.rms_error, s.rms_sigma, s.rms_normalised];
-        let _ = write!(
-            t,
-            "{kind} points ({} results)          E        N        H\n  RMS error (m)        {:8.4} {:8.4} {:8.4}\n  RMS σ (m)            {:8.4} {:8.4} {:8.4}\n  RMS error/σ          {:8.2} {:8.2} {:8.2}\n",
-            s.n, e[0], e[1], e[2], sg[0], sg[1], sg[2], q[0], q[1], q[2]
-        );
-    }
-    if let Some(out) = &req.out {
-        let _ = writeln!(t, "results written to {}", out.display());
-    }
-    t
 }

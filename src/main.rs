@@ -46,9 +46,6 @@ enum Command {
     /// GCPs: truth beside estimate with σ for IO, boresight, offset, time offset), then the
     /// seed's AIMS survey block: check points by direct georeferencing with the nominal and the
     /// recalibrated system, by ISO, and by a classical AT with 8 GCPs.
-    /// Print the schema of the `--json` documents of every command: each key with its unit
-    /// and frame (docs/json-schema.md).
-    Schema,
     Demo {
         /// Worker threads (0 = all cores). Results do not depend on it.
         #[arg(long, default_value_t = 0)]
@@ -57,6 +54,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print the schema of the `--json` documents of every command: each key with its unit
+    /// and frame (docs/json-schema.md).
+    Schema,
     /// Solve the embedded synthetic BAL-style scene (orient-testranges) and print the solver
     /// summary (the engine alone, Snavely cameras).
     DemoBal {
@@ -369,35 +369,14 @@ fn solve_bal(problem: &mut BalProblem, args: &SolverArgs, start: Instant) -> Res
     let solve_seconds = solve_start.elapsed().as_secs_f64();
     problem.update_from(&ls, &blocks);
     if json {
-        let value = serde_json::json!({
-            "initial_cost": summary.initial_cost,
-            "final_cost": summary.final_cost,
-            "iterations": summary.num_iterations(),
-            "successful_iterations": summary.num_successful_steps,
-            "termination": summary.termination.name(),
-            "termination_message": summary.termination.to_string(),
-            "converged": summary.termination.is_converged(),
-            "wall_seconds": start.elapsed().as_secs_f64(),
-            "solve_seconds": solve_seconds,
-            "num_cameras": problem.cameras.len(),
-            "num_points": problem.points.len(),
-            "num_observations": problem.observations.len(),
-            "num_behind_camera": behind,
-            "num_residuals": summary.num_residuals,
-            "num_parameters": summary.num_parameters,
-            "threads": summary.num_threads,
-            "linear_solver": summary.linear_solver.name(),
-            "timings": {
-                "preprocessing": summary.timings.preprocessing,
-                "residual_evaluation": summary.timings.residual_evaluation,
-                "jacobian_evaluation": summary.timings.jacobian_evaluation,
-                "schur_reduction": summary.timings.schur_reduction,
-                "factorization": summary.timings.factorization,
-                "back_substitution": summary.timings.back_substitution,
-                "total": summary.timings.total,
-            },
-        });
-        println!("{value}");
+        let document = orient_io::bal_document::BalDocument::new(
+            problem,
+            &summary,
+            behind,
+            start.elapsed().as_secs_f64(),
+            solve_seconds,
+        );
+        println!("{}", serde_json::to_string(&document)?);
     } else {
         println!();
         println!(

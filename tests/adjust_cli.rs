@@ -5,6 +5,9 @@ mod common;
 
 use std::process::Command;
 
+use orient_ba::models::camera::io;
+use orient_io::adjustment_document::AdjustmentDocument;
+
 fn orient(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_orient"))
         .args(args)
@@ -41,9 +44,7 @@ fn camcal_json_and_report() {
     assert!((sigma0 - 1.6148).abs() < 1.6148 * 5e-4, "σ0 {sigma0}");
     assert_eq!(v["redundancy"], 3725);
     let cam = &v["cameras"][0];
-    for key in [
-        "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
-    ] {
+    for key in io::KEYS {
         assert!(cam[key].is_number(), "{key} missing: {cam}");
         assert!(cam["sigma"].get(key).is_some(), "sigma.{key} missing");
     }
@@ -52,6 +53,11 @@ fn camcal_json_and_report() {
     let text = std::fs::read_to_string(&report).unwrap();
     assert!(text.contains("Sigma0                1.6148"), "{text}");
     assert!(text.contains("WARNING: K2–K3 correlation"), "{text}");
+    // The report is rendered from the JSON document alone: read back, it renders the same.
+    let document: AdjustmentDocument = serde_json::from_value(v.clone()).expect("the document");
+    assert_eq!(document.text(), text);
+    assert_eq!(v["orientations"].as_array().map(Vec::len), Some(21));
+    assert_eq!(v["largest_residuals"].as_array().map(Vec::len), Some(10));
 }
 
 /// A copy of the camcal project with `edit` applied to one of its tables.
@@ -153,9 +159,9 @@ fn sxb_check_points_in_json() {
         let cps = v["check_points"].as_array().unwrap();
         assert_eq!(cps.len(), 2);
         let p351 = cps.iter().find(|c| c["id"] == 351).expect("point 351");
-        let dz = p351["dz"].as_f64().unwrap();
+        let dz = p351["dz_m"].as_f64().unwrap();
         assert!((dz - dz_351).abs() < 1e-3, "{flag:?}: dz {dz}");
-        for key in ["dx", "dy", "dz"] {
+        for key in ["dx_m", "dy_m", "dz_m"] {
             assert!(p351[key].is_number());
         }
     }

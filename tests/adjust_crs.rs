@@ -240,9 +240,9 @@ fn control_in_utm_or_geodetic_gives_the_enu_adjustment() {
                     .expect("check reference")
                     .2;
                 let enu_point = [
-                    reference[0] + f(&e["dx"]),
-                    reference[1] + f(&e["dy"]),
-                    reference[2] + f(&e["dz"]),
+                    reference[0] + f(&e["dx_m"]),
+                    reference[1] + f(&e["dy_m"]),
+                    reference[2] + f(&e["dz_m"]),
                 ];
                 let d = (nalgebra::Point3::from(enu_point)
                     - nalgebra::Point3::new(map[0], map[1], map[2]))

@@ -9,7 +9,6 @@ use std::path::Path;
 use orient_ba::models::camera::io;
 use orient_calib::camera_export::{metashape_export, opencv_export};
 use orient_calib::model_conversion::{compare, FrameCamera, PixelRayModel};
-use orient_io::adjustment_json::IO_KEYS;
 
 /// A written camera file reproduces the camera it was made from to this (px).
 const FILE_ROUND_TRIP_PX: f64 = 1e-6;
@@ -23,7 +22,7 @@ fn adjusted_camera(xml: &Path, json: &serde_json::Value) -> FrameCamera {
     let script = orient_io::dbat::read_dbat_script(xml).unwrap();
     let dbat = script.to_network().unwrap();
     let mut camera = dbat.network.cameras[0].clone();
-    for (k, key) in IO_KEYS.iter().enumerate() {
+    for (k, key) in io::KEYS.iter().enumerate() {
         camera.iop[k] = json["cameras"][0][*key].as_f64().unwrap();
     }
     FrameCamera {

@@ -188,7 +188,7 @@ fn calibrates_the_table6_camera_from_rendered_images() {
     assert!(stderr.contains("[24/24]"), "per-image progress lines");
 
     let truth = r.net.camera.iop;
-    let cam = &v["camera"];
+    let cam = &v["cameras"][0];
     let sigma0 = v["sigma0"].as_f64().unwrap();
     let sigma0_image = v["sigma0_image"].as_f64().unwrap();
     println!("calibration of 24 rendered images: {seconds:.1} s (CLI)");
@@ -196,7 +196,7 @@ fn calibrates_the_table6_camera_from_rendered_images() {
         "{:<4} {:>14} {:>14} {:>11} {:>9}",
         "", "truth", "estimate", "σ", "Δ/σ"
     );
-    let keys = ["c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2"];
+    let keys = &io::KEYS[..io::B1];
     for (k, key) in keys.iter().enumerate() {
         let est = cam[*key].as_f64().unwrap();
         let sig = cam["sigma"][*key].as_f64().unwrap();
@@ -385,7 +385,7 @@ fn inner_constraints_and_a_searched_focal_length_give_the_same_camera() {
         v["sigma0"].as_f64().unwrap()
     );
     assert!((initial - truth[io::C]).abs() < 0.1 * truth[io::C]);
-    let cam = &v["camera"];
+    let cam = &v["cameras"][0];
     for (k, key) in [(io::C, "c_mm"), (io::XP, "xp_mm"), (io::YP, "yp_mm")] {
         let est = cam[key].as_f64().unwrap();
         let sig = cam["sigma"][key].as_f64().unwrap();

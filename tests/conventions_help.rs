@@ -136,3 +136,33 @@ fn convention_options_name_the_conventions_document_and_its_sections_exist() {
         );
     }
 }
+
+/// Every command of `orient --help` has its own one-line description (a doc comment that
+/// lands on the wrong variant leaves one empty and gives another two).
+#[test]
+fn every_command_is_described() {
+    let out = Command::new(env!("CARGO_BIN_EXE_orient"))
+        .arg("--help")
+        .output()
+        .expect("run orient --help");
+    let help = String::from_utf8_lossy(&out.stdout);
+    let commands = help
+        .split("Commands:\n")
+        .nth(1)
+        .and_then(|rest| rest.split("\n\n").next())
+        .expect("a Commands: section");
+    for line in commands.lines() {
+        let mut words = line.split_whitespace();
+        let name = words.next().expect("a command name");
+        let description: Vec<&str> = words.collect();
+        assert!(
+            !description.is_empty(),
+            "`orient {name}` has no description"
+        );
+    }
+    let schema = commands
+        .lines()
+        .find(|l| l.trim_start().starts_with("schema "))
+        .expect("orient schema");
+    assert!(schema.contains("Print the schema"), "{schema}");
+}

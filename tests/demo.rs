@@ -17,6 +17,8 @@ fn demo_bal_converges_to_the_noise_level() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(common::undocumented_keys(&v, "bal"), Vec::<String>::new());
+    assert_eq!(v["schema_version"], orient_io::JSON_SCHEMA_VERSION);
     assert_eq!(v["converged"], true, "{v}");
     // σ0 of the image residuals against the simulated noise σ = 0.5 px.
     let n = v["num_residuals"].as_f64().unwrap();

@@ -12,13 +12,17 @@ fn schema_prints_the_documented_schema() {
     )
     .unwrap();
     assert_eq!(printed, doc);
-    for command in ["adjust", "georef", "ins", "calibrate", "demo"] {
+    for command in ["adjust", "georef", "ins", "calibrate", "demo", "bal"] {
         let heading = format!("## `orient {command} --json`");
         let section = doc
             .split("\n## ")
             .find(|s| format!("## {s}").starts_with(&heading))
             .unwrap_or_else(|| panic!("no section {heading}"));
-        assert!(section.contains("| `schema_version` |"), "{command}");
+        assert!(
+            section.contains("| `schema_version` |")
+                || section.contains("Includes the keys of `orient adjust --json`"),
+            "{command}"
+        );
     }
 }
 

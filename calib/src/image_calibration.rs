@@ -39,7 +39,6 @@
 
 pub use crate::error::ImageCalibrationError;
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use orient_ba::models::camera::{io, sensor_point_from_ideal, Affinity, InteriorOrientation};
@@ -879,91 +878,6 @@ fn adjust(
     .map_err(|source| ImageCalibrationError::Adjustment { stage, source })
 }
 
-impl ImageCalibration {
-    /// The calibration-specific part of the report: per-image detection, identification and
-    /// residuals, the σ0 history and the eccentricity correction.
-    pub fn images_report(&self) -> String {
-        let mut s = String::new();
-        let _ = writeln!(s, "Calibration from images");
-        let _ = writeln!(
-            s,
-            "  images {} ({} × {} px), initial c {:.3} mm, {}{}",
-            self.images.len(),
-            self.image_size_px[0],
-            self.image_size_px[1],
-            self.initial_focal_mm,
-            datum_name(self.datum),
-            if self.datum == Datum::Control {
-                format!(" ({} control targets)", self.control_points)
-            } else {
-                String::new()
-            }
-        );
-        let _ = writeln!(
-            s,
-            "  sigma0: first adjustment {:.3}, after re-identification {:.3}, final {:.3}",
-            self.sigma0_first, self.sigma0_before_eccentricity, self.result.sigma0
-        );
-        let _ = writeln!(
-            s,
-            "  observations rejected (> {} sigma0): {}",
-            ImageCalibrationOptions::default().reject_sigma,
-            self.rejected_observations
-        );
-        match &self.eccentricity_note {
-            None => {
-                let _ = writeln!(
-                    s,
-                    "  eccentricity correction: {} observations, RMS {:.4} px, max {:.4} px",
-                    self.eccentricity_corrected, self.eccentricity_rms_px, self.eccentricity_max_px
-                );
-            }
-            Some(why) => {
-                let _ = writeln!(s, "  eccentricity correction: not applied ({why})");
-            }
-        }
-        let _ = writeln!(s);
-        let _ = writeln!(
-            s,
-            "  {:<28} {:>6} {:>6} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>9} {:>9}",
-            "image",
-            "found",
-            "coded",
-            "rejblob",
-            "id-cod",
-            "id-pl",
-            "unmat",
-            "ambig",
-            "obs",
-            "resec px",
-            "rms px"
-        );
-        for im in &self.images {
-            let _ = writeln!(
-                s,
-                "  {:<28} {:>6} {:>6} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>9.2} {:>9.4}",
-                short_name(&im.name),
-                im.detected,
-                im.coded,
-                im.rejected_blobs,
-                im.coded_identified,
-                im.plain_identified,
-                im.unmatched,
-                im.ambiguous,
-                im.observations,
-                im.resection_rms_px,
-                im.residual_rms_px
-            );
-        }
-        s
-    }
-}
-
-/// The file name of a path (for the report table).
-fn short_name(name: &str) -> &str {
-    name.rsplit(['/', '\\']).next().unwrap_or(name)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -991,9 +905,8 @@ mod tests {
     }
 
     #[test]
-    fn median_and_short_names() {
+    fn median_of_finite_values() {
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
         assert!(median(&[]).is_nan());
-        assert_eq!(short_name("/tmp/a/b.tif"), "b.tif");
     }
 }

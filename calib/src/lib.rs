@@ -60,8 +60,7 @@ pub use init::{
 };
 pub use intersection::{intersect, Intersection, MIN_INTERSECTION_ANGLE};
 pub use range::{bootstrap, Bootstrap};
-pub use report::system_calibration::system_calibration_text;
-pub use report::{high_io_correlations, text_report, CheckPointLine};
+pub use report::{high_io_correlations, CheckPointLine};
 pub use resection::{
     resect, resect_with, CameraPose, Resection, ResectionOptions, MIN_RESECTION_POINTS,
 };

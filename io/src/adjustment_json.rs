@@ -1,18 +1,7 @@
-//! The JSON document of an adjusted project (`orient adjust --json` / `--save-json`) and, read
-//! back, the system calibration it holds (`orient georef --calibration`).
-//!
-//! Keys (every one with unit and frame in `docs/json-schema.md`; units in the names; σ under
-//! `sigma` or `*_sigma`, `null` for a fixed parameter): `schema_version`, `sigma0`, `sigma0_image`, `sigma0_control`, `redundancy`, `num_observations`,
-//! `num_unknowns`, `iterations`, `termination`, `image_rms_mm`, `cameras` (per camera: `name`,
-//! the IO under the keys of [`IO_KEYS`], `sigma`, `high_correlations`), `check_points` (`id`,
-//! `dx`, `dy`, `dz`: estimated − reference, m), `check_point_rms_m`, `check_point_rms_length_m`,
-//! `num_ins_observations`, `seconds` (wall clock). With GNSS/INS input the system calibration:
-//! `mounting`, `boresight_arcsec` (δ about the camera axes relative to the mounting:
-//! `rot_body_from_cam = M·Exp(δ)`), `lever_arm_m` (offset of the projection centre from the IMU,
-//! body axes), `time_offset_s` (`t_ins = t_camera + dt`), each with `_sigma`, `rot_body_from_cam`
-//! (rows), `boresight_correlation`, `boresight_warnings`, `io_boresight_correlations`,
-//! `gnss_ins_input`, `map_origin_deg_m`, `dg_check_points` (`nominal`, `adjusted`). With a user
-//! CRS: `points_in_crs`.
+//! The system calibration of an adjustment's JSON document read back (`orient georef
+//! --calibration`): the [`SystemCalibrationDocument`] keys of an `orient adjust --json` /
+//! `adjustment.json` document and the first camera's IO, deserialised with the same structs
+//! that wrote them ([`crate::adjustment_document`]).
 
 use std::path::Path;
 
@@ -22,168 +11,13 @@ use orient_ba::models::network::Camera;
 use orient_ba::models::sensor_orientation::Mounting;
 use orient_calib::georef::points::exposure_poses;
 use orient_calib::georef::{GeorefPose, GeorefSigma};
-use orient_calib::high_io_correlations;
-use orient_calib::project::ProjectAdjustment;
-use orient_calib::report::CheckPointLine;
-use orient_calib::sensor_orientation::SystemCalibration;
 use orient_ins::sampling::LocalNavSample;
 use orient_ins::{exp_so3, ARCSEC};
-use serde_json::{json, Map, Value};
+use serde::Deserialize;
 
+use crate::adjustment_document::SystemCalibrationDocument;
+use crate::io_values::IoValues;
 use crate::IoError;
-
-/// The JSON keys of the IO parameters, in [`io`] order.
-pub const IO_KEYS: [&str; io::SIZE] = io::KEYS;
-
-/// The document of `adjustment` (see the module doc); `seconds` is the wall-clock time.
-pub fn adjustment_json(adjustment: &ProjectAdjustment, seconds: f64) -> Value {
-    let (net, result, check_points) = (
-        &adjustment.network,
-        &adjustment.result,
-        &adjustment.check_points,
-    );
-    let check: Vec<Value> = check_points
-        .iter()
-        .map(|c| json!({"id": c.id, "dx": c.delta[0], "dy": c.delta[1], "dz": c.delta[2]}))
-        .collect();
-    let cameras: Vec<Value> = net
-        .cameras
-        .iter()
-        .enumerate()
-        .map(|(k, cam)| {
-            let mut obj = Map::new();
-            obj.insert("name".into(), cam.name.clone().into());
-            let mut sigma = Map::new();
-            for ((key, value), sig) in IO_KEYS.iter().zip(cam.iop.0).zip(result.camera_sigma[k]) {
-                obj.insert((*key).into(), value.into());
-                sigma.insert((*key).into(), sig.map_or(Value::Null, Into::into));
-            }
-            obj.insert("sigma".into(), sigma.into());
-            let high: Vec<Value> = high_io_correlations(result, k)
-                .into_iter()
-                .map(|(a, b, r)| json!({"a": a, "b": b, "correlation": r}))
-                .collect();
-            obj.insert("high_correlations".into(), high.into());
-            obj.into()
-        })
-        .collect();
-    let (rms, rms_length) = check_point_rms(check_points);
-    let mut value = json!({
-        "schema_version": crate::JSON_SCHEMA_VERSION,
-        "sigma0": result.sigma0,
-        "sigma0_image": result.sigma0_image,
-        "sigma0_control": result.sigma0_control,
-        "redundancy": result.redundancy,
-        "num_observations": result.num_observations,
-        "num_unknowns": result.num_unknowns,
-        "iterations": result.summary.num_iterations(),
-        "termination": result.summary.termination.name(),
-        "image_rms_mm": result.image_rms_mm,
-        "cameras": cameras,
-        "check_points": check,
-        "check_point_rms_m": if check_points.is_empty() { Value::Null } else { rms.into() },
-        "check_point_rms_length_m": if check_points.is_empty() { Value::Null } else { rms_length.into() },
-        "num_ins_observations": net.ins_observations.len(),
-        "seconds": seconds,
-    });
-    if let (Some(system), Some(obj)) = (&adjustment.system, value.as_object_mut()) {
-        obj.extend(system_calibration_json(system));
-    }
-    value
-}
-
-/// RMS per axis and of the length of the check-point differences.
-fn check_point_rms(check_points: &[CheckPointLine]) -> (Vec<f64>, f64) {
-    let n = check_points.len().max(1) as f64;
-    let rms: Vec<f64> = (0..3)
-        .map(|a| (check_points.iter().map(|c| c.delta[a].powi(2)).sum::<f64>() / n).sqrt())
-        .collect();
-    let rms_length = (rms.iter().map(|r| r * r).sum::<f64>()).sqrt();
-    (rms, rms_length)
-}
-
-fn opt3(v: Option<[f64; 3]>, scale: f64) -> Value {
-    v.map_or(Value::Null, |v| {
-        json!([v[0] * scale, v[1] * scale, v[2] * scale])
-    })
-}
-
-/// The system-calibration keys (see the module doc).
-pub fn system_calibration_json(system: &SystemCalibration) -> Map<String, Value> {
-    let (att, est) = (&system.attached, &system.estimate);
-    let b = &est.boresight;
-    let r = b.rot_body_from_cam.to_rotation_matrix().into_inner();
-    let delta = system.angles();
-    let correlation: Vec<Vec<f64>> = (0..est.names.len())
-        .map(|i| {
-            (0..est.names.len())
-                .map(|j| est.correlation[(i, j)])
-                .collect()
-        })
-        .collect();
-    // The stages as identifiers: before (nominal) and after the adjustment.
-    let dg: Map<String, Value> = system
-        .dg
-        .iter()
-        .zip(["nominal", "adjusted"])
-        .map(|((_, c), key)| {
-            (
-                key.to_string(),
-                json!({"rms_m": c.rms, "rms_length_m": c.rms_length}),
-            )
-        })
-        .collect();
-    let mut m = Map::new();
-    let mut put = |k: &str, v: Value| {
-        m.insert(k.to_string(), v);
-    };
-    put("mounting", att.mounting.name().into());
-    put(
-        "boresight_arcsec",
-        json!([delta.x * ARCSEC, delta.y * ARCSEC, delta.z * ARCSEC]),
-    );
-    put("boresight_arcsec_sigma", opt3(est.sigma_rotation, ARCSEC));
-    put(
-        "lever_arm_m",
-        json!([b.offset_in_body.x, b.offset_in_body.y, b.offset_in_body.z]),
-    );
-    put("lever_arm_m_sigma", opt3(est.sigma_offset, 1.0));
-    put("time_offset_s", b.time_offset.into());
-    put(
-        "time_offset_s_sigma",
-        est.sigma_time_offset.map_or(Value::Null, Into::into),
-    );
-    put(
-        "rot_body_from_cam",
-        json!([
-            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-        ]),
-    );
-    put(
-        "boresight_correlation",
-        json!({"names": est.names, "matrix": correlation}),
-    );
-    put("boresight_warnings", json!(est.warnings));
-    put(
-        "io_boresight_correlations",
-        est.io_correlation
-            .iter()
-            .map(|(a, b, r)| json!({"a": a, "b": b, "correlation": r}))
-            .collect::<Vec<_>>()
-            .into(),
-    );
-    put("gnss_ins_input", att.poses.description.clone().into());
-    put(
-        "map_origin_deg_m",
-        att.poses.origin.map_or(Value::Null, |o| {
-            json!([o.lat.to_degrees(), o.lon.to_degrees(), o.height])
-        }),
-    );
-    put("dg_check_points", dg.into());
-    m
-}
 
 /// A system calibration read back from an adjustment's JSON document.
 #[derive(Debug, Clone, PartialEq)]
@@ -249,17 +83,24 @@ impl SystemCalibrationFile {
     }
 }
 
-/// Three finite numbers of a JSON array.
-fn numbers3(a: &Value) -> Option<[f64; 3]> {
-    let v: Vec<f64> = a
-        .as_array()?
-        .iter()
-        .map(Value::as_f64)
-        .collect::<Option<Vec<f64>>>()?;
-    match v.as_slice() {
-        [x, y, z] if [x, y, z].iter().all(|v| v.is_finite()) => Some([*x, *y, *z]),
-        _ => None,
-    }
+/// What `orient georef` reads of an adjustment document: the schema version, the system
+/// calibration and the cameras' IO with σ (the other keys are ignored).
+#[derive(Deserialize)]
+struct CalibrationSource {
+    #[serde(default)]
+    schema_version: Option<u32>,
+    #[serde(flatten)]
+    system: SystemCalibrationDocument,
+    #[serde(default)]
+    cameras: Vec<CameraIo>,
+}
+
+/// A camera's IO and σ of an adjustment document.
+#[derive(Deserialize)]
+struct CameraIo {
+    #[serde(flatten)]
+    io: IoValues<f64>,
+    sigma: Option<IoValues<Option<f64>>>,
 }
 
 fn invalid(file: &Path, field: &str, message: impl Into<String>) -> IoError {
@@ -270,89 +111,96 @@ fn invalid(file: &Path, field: &str, message: impl Into<String>) -> IoError {
     }
 }
 
-/// `v[key]` as three numbers; `None` when absent or null.
-fn array3(v: &Value, file: &Path, key: &str) -> Result<Option<[f64; 3]>, IoError> {
-    match v.get(key) {
-        None | Some(Value::Null) => Ok(None),
-        Some(a) => numbers3(a)
-            .map(Some)
-            .ok_or_else(|| invalid(file, key, format!("expected 3 finite numbers, found {a}"))),
-    }
-}
-
-/// Reads the system calibration of an `orient adjust --save-json` document; `mounting` is the
-/// one assumed when the file names none.
+/// Reads the system calibration of an `orient adjust --json` document (`adjustment.json` of
+/// `--out`, or `--save-json`); `mounting` is the one assumed when the file names none. A
+/// document without GNSS/INS, or of a later schema version, is refused.
 ///
 /// # Errors
-/// [`IoError`] naming the file and the key: not JSON, no `rot_body_from_cam` nor
-/// `boresight_arcsec`, a matrix that is not a rotation, a missing `lever_arm_m` or IO key.
+/// [`IoError`] naming the file and the key (with line and column for a JSON error): not JSON,
+/// no `boresight_arcsec` or `lever_arm_m`, a value that is not finite, a matrix that is not a
+/// rotation, an IO key missing from a camera.
 pub fn read_system_calibration(
     path: &Path,
     mounting: Mounting,
 ) -> Result<SystemCalibrationFile, IoError> {
     let text = crate::text::read_text(path)?;
-    let v: Value = serde_json::from_str(&text)
-        .map_err(|e| invalid(path, "(document)", format!("not a JSON document: {e}")))?;
-    let mounting = match v.get("mounting").and_then(Value::as_str) {
+    let mut de = serde_json::Deserializer::from_str(&text);
+    let source: CalibrationSource = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = match e.path().to_string() {
+            p if p == "." => "(document)".to_string(),
+            p => p,
+        };
+        let inner = e.into_inner();
+        let message = if inner
+            .to_string()
+            .contains("missing field `boresight_arcsec`")
+        {
+            format!("{inner}: not an `orient adjust` JSON output with GNSS/INS")
+        } else {
+            inner.to_string()
+        };
+        invalid(path, &field, message)
+    })?;
+    if let Some(v) = source
+        .schema_version
+        .filter(|v| *v > crate::JSON_SCHEMA_VERSION)
+    {
+        return Err(invalid(
+            path,
+            "schema_version",
+            format!(
+                "schema version {v}, this orient reads up to {}",
+                crate::JSON_SCHEMA_VERSION
+            ),
+        ));
+    }
+    let system = &source.system;
+    let finite3 = |v: [f64; 3], key: &str| match v.iter().all(|x| x.is_finite()) {
+        true => Ok(v),
+        false => Err(invalid(path, key, "expected 3 finite numbers")),
+    };
+    let mounting = match &system.mounting {
         Some(name) => name
             .parse::<Mounting>()
             .map_err(|e| invalid(path, "mounting", e))?,
         None => mounting,
     };
-    let rot = match v.get("rot_body_from_cam").and_then(Value::as_array) {
+    let rot = match system.rot_body_from_cam {
         Some(rows) => {
-            let mut m = Matrix3::zeros();
-            for r in 0..3 {
-                let row = rows.get(r).and_then(numbers3).ok_or_else(|| {
-                    invalid(path, "rot_body_from_cam", "expected 3 rows of 3 numbers")
-                })?;
-                for c in 0..3 {
-                    m[(r, c)] = row[c];
-                }
-            }
-            if (m.transpose() * m - Matrix3::identity()).amax() > 1e-6 || m.determinant() < 0.0 {
+            let m = Matrix3::from_fn(|r, c| rows[r][c]);
+            if !m.iter().all(|v| v.is_finite())
+                || (m.transpose() * m - Matrix3::identity()).amax() > 1e-6
+                || m.determinant() < 0.0
+            {
                 return Err(invalid(path, "rot_body_from_cam", "not a rotation matrix"));
             }
             m
         }
         None => {
-            let delta = array3(&v, path, "boresight_arcsec")?.ok_or_else(|| {
-                invalid(
-                    path,
-                    "rot_body_from_cam",
-                    "neither `rot_body_from_cam` nor `boresight_arcsec`: not an `orient adjust` JSON output with GNSS/INS",
-                )
-            })?;
+            let delta = finite3(system.boresight_arcsec, "boresight_arcsec")?;
             mounting.rot_body_from_cam() * exp_so3(&(Vector3::from(delta) / ARCSEC))
         }
     };
-    let offset =
-        array3(&v, path, "lever_arm_m")?.ok_or_else(|| invalid(path, "lever_arm_m", "missing"))?;
-    let time_offset = v
-        .get("time_offset_s")
-        .and_then(Value::as_f64)
-        .unwrap_or(0.0);
-    let sb = array3(&v, path, "boresight_arcsec_sigma")?.unwrap_or([0.0; 3]);
-    let so = array3(&v, path, "lever_arm_m_sigma")?.unwrap_or([0.0; 3]);
-    let io = match v.get("cameras").and_then(|c| c.get(0)) {
-        Some(cam) => {
-            let mut iop = InteriorOrientation::default();
-            for (k, key) in IO_KEYS.iter().enumerate() {
-                iop[k] = cam
-                    .get(*key)
-                    .and_then(Value::as_f64)
-                    .ok_or_else(|| invalid(path, &format!("cameras[0].{key}"), "missing"))?;
-            }
-            let sig = |key: &str| {
-                cam.get("sigma")
-                    .and_then(|s| s.get(key))
-                    .and_then(Value::as_f64)
-                    .unwrap_or(0.0)
-            };
-            Some((iop, [sig("c_mm"), sig("xp_mm"), sig("yp_mm")]))
-        }
-        None => None,
-    };
+    let offset = finite3(system.lever_arm_m, "lever_arm_m")?;
+    let time_offset = system.time_offset_s;
+    if !time_offset.is_finite() {
+        return Err(invalid(path, "time_offset_s", "not a finite number"));
+    }
+    let sb = finite3(
+        system.boresight_arcsec_sigma.unwrap_or([0.0; 3]),
+        "boresight_arcsec_sigma",
+    )?;
+    let so = finite3(
+        system.lever_arm_m_sigma.unwrap_or([0.0; 3]),
+        "lever_arm_m_sigma",
+    )?;
+    let io = source.cameras.first().map(|cam| {
+        let sigma = |i: usize| cam.sigma.and_then(|s| s.0[i]).unwrap_or(0.0);
+        (
+            InteriorOrientation::from(cam.io),
+            [sigma(io::C), sigma(io::XP), sigma(io::YP)],
+        )
+    });
     let angles = mounting.angles_of(&rot);
     let description = format!(
         "{}: boresight {:+.1} {:+.1} {:+.1}″ about the cam axes of mounting {}, offset \
@@ -366,7 +214,7 @@ pub fn read_system_calibration(
         offset[1],
         offset[2],
         time_offset * 1e3,
-        if v.get("cameras").is_some() {
+        if io.is_some() {
             ", the adjusted camera"
         } else {
             ""
@@ -382,4 +230,73 @@ pub fn read_system_calibration(
         mounting,
         description,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(name: &str, text: &str) -> Result<SystemCalibrationFile, IoError> {
+        let dir = std::env::temp_dir().join(format!("orient-io-adjustment-json-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("adjustment.json");
+        std::fs::write(&path, text).unwrap();
+        read_system_calibration(&path, Mounting::default())
+    }
+
+    /// A version-1 document (IO keys `k1`…, no `mounting_source`) reads, its camera included.
+    #[test]
+    fn version_1_document_reads() {
+        let text = r#"{"schema_version": 1, "sigma0": 1.0, "mounting": "nadir-y-forward",
+            "boresight_arcsec": [10, -20, 30], "lever_arm_m": [0.1, 0.2, 0.3],
+            "lever_arm_m_sigma": [0.01, 0.01, 0.02], "time_offset_s": 0.001,
+            "cameras": [{"name": "c", "c_mm": 50, "xp_mm": 18, "yp_mm": 12, "k1": 1e-5,
+              "k2": 0, "k3": 0, "p1": 0, "p2": 0, "b1": 0, "b2": 0,
+              "sigma": {"c_mm": 0.002, "xp_mm": null, "yp_mm": 0.001, "k1": null, "k2": null,
+              "k3": null, "p1": null, "p2": null, "b1": null, "b2": null}}]}"#;
+        let cal = read("v1", text).unwrap();
+        let (iop, sigma) = cal.io.unwrap();
+        assert_eq!(iop[io::K1], 1e-5);
+        assert_eq!(sigma, [0.002, 0.0, 0.001]);
+        assert_eq!(cal.offset_in_body, Vector3::new(0.1, 0.2, 0.3));
+        assert_eq!(cal.mounting.name(), "nadir-y-forward");
+        let angles = cal.mounting.angles_of(&cal.rot_body_from_cam) * ARCSEC;
+        assert!(
+            (angles - Vector3::new(10.0, -20.0, 30.0)).amax() < 1e-9,
+            "{angles}"
+        );
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = read("nolever", r#"{"boresight_arcsec": [0, 0, 0]}"#).unwrap_err();
+        assert!(e.to_string().contains("lever_arm_m"), "{e}");
+        let e = read("nobore", r#"{"sigma0": 1, "lever_arm_m": [0, 0, 0]}"#).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("not an `orient adjust` JSON output with GNSS/INS"),
+            "{e}"
+        );
+        let e = read(
+            "badrot",
+            r#"{"boresight_arcsec": [0, 0, 0], "lever_arm_m": [0, 0, 0],
+                "rot_body_from_cam": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}"#,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("rot_body_from_cam"), "{e}");
+        let e = read(
+            "camkey",
+            r#"{"boresight_arcsec": [0, 0, 0], "lever_arm_m": [0, 0, 0],
+                "cameras": [{"c_mm": 50}]}"#,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("cameras[0]"), "{e}");
+        assert!(e.to_string().contains("xp_mm"), "{e}");
+        let e = read(
+            "future",
+            r#"{"schema_version": 99, "boresight_arcsec": [0, 0, 0], "lever_arm_m": [0, 0, 0]}"#,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("schema version 99"), "{e}");
+    }
 }

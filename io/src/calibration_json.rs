@@ -1,47 +1,20 @@
-//! The JSON record of a camera calibration from images (`orient calibrate --json`): σ0 and
-//! redundancy, the datum, the eccentricity correction, the camera (IO in mm with σ, pixel
-//! pitch, high correlations), the per-image table and the OpenCV refit. Serialise it with
-//! `serde_json`; lengths in mm (in px when no pixel pitch was given), residuals in px.
+//! The result document of a camera calibration from images (`orient calibrate --json`,
+//! `adjustment.json` of its `--out`), and its text report rendered from it: the adjustment
+//! document ([`AdjustmentDocument`], flattened: σ0, the camera with σ and correlations, the
+//! orientations, the largest residuals), then the calibration's own keys — σ0 history, datum,
+//! rejected observations, the eccentricity correction, the per-image table and the OpenCV
+//! refit. Lengths in mm (in px when no pixel pitch was given), residuals in px.
 
-use std::collections::BTreeMap;
+use std::fmt::Write as _;
 
-use orient_ba::models::camera::{io, InteriorOrientation};
-use orient_calib::high_io_correlations;
-use orient_calib::image_calibration::{Datum, ImageCalibration};
-use orient_calib::model_conversion::{OpenCvCamera, Refit};
-use serde::Serialize;
+use orient_calib::image_calibration::{Datum, ImageCalibration, ImageCalibrationOptions};
+use orient_calib::model_conversion::{OpenCvCamera, Refit, RefitOptions};
+use serde::{Deserialize, Serialize};
 
-/// The JSON keys of the interior orientation `[c, xp, yp, K1, K2, K3, P1, P2, B1, B2]`
-/// (mm, mm, mm, mm⁻², mm⁻⁴, mm⁻⁶, mm⁻¹, mm⁻¹, 1, 1).
-pub const IO_KEYS: [&str; io::SIZE] = io::KEYS;
-
-/// The interior orientation as a JSON object keyed by [`IO_KEYS`].
-pub fn io_object(iop: &InteriorOrientation) -> BTreeMap<&'static str, f64> {
-    IO_KEYS.iter().copied().zip(iop.0).collect()
-}
-
-/// A pair of IO parameters correlated above the report's threshold.
-#[derive(Debug, Clone, Serialize)]
-pub struct CorrelationJson {
-    pub a: &'static str,
-    pub b: &'static str,
-    pub correlation: f64,
-}
-
-/// The calibrated camera.
-#[derive(Debug, Clone, Serialize)]
-pub struct CameraJson {
-    /// The IO by [`IO_KEYS`].
-    #[serde(flatten)]
-    pub iop: BTreeMap<&'static str, f64>,
-    /// σ of each IO parameter (`null`: not estimated).
-    pub sigma: BTreeMap<&'static str, Option<f64>>,
-    pub pixel_mm: f64,
-    pub high_correlations: Vec<CorrelationJson>,
-}
+use crate::adjustment_document::AdjustmentDocument;
 
 /// One image of the calibration.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ImageJson {
     pub name: String,
     pub detected: usize,
@@ -56,67 +29,59 @@ pub struct ImageJson {
     pub residual_rms_px: f64,
 }
 
-/// The JSON record of `orient calibrate`.
-#[derive(Debug, Clone, Serialize)]
+/// The document of `orient calibrate` (module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationJson {
-    /// [`crate::JSON_SCHEMA_VERSION`].
-    pub schema_version: u32,
-    pub sigma0: f64,
-    pub sigma0_image: f64,
-    pub sigma0_control: Option<f64>,
+    #[serde(flatten)]
+    pub adjustment: AdjustmentDocument,
+    /// `false`: `--pixel-mm` not given, every length labelled mm is in px.
+    pub pixel_pitch_given: bool,
+    /// σ0 of the first adjustment and before the eccentricity correction.
     pub sigma0_first: f64,
     pub sigma0_before_eccentricity: f64,
-    pub redundancy: usize,
-    pub num_observations: usize,
-    pub num_unknowns: usize,
-    pub num_points: usize,
     pub image_size_px: [usize; 2],
     pub initial_focal_mm: f64,
     /// `control` or `inner`.
-    pub datum: &'static str,
+    pub datum: String,
     pub control_points: usize,
+    /// Observations dropped above `reject_sigma` · σ0 · σ.
     pub rejected_observations: usize,
+    pub reject_sigma: f64,
     pub eccentricity_corrected: usize,
+    pub eccentricity_rms_px: f64,
     pub eccentricity_max_px: f64,
-    pub camera: CameraJson,
+    /// Why the eccentricity correction was not applied (`null`: applied).
+    pub eccentricity_not_applied: Option<String>,
     pub images: Vec<ImageJson>,
     pub opencv_refit_rms_px: Option<f64>,
     pub opencv_refit_max_px: Option<f64>,
     pub opencv_coefficients: Option<usize>,
-    pub termination: &'static str,
-    /// Wall-clock time (s).
-    pub seconds: f64,
+    /// The refit's grid (points per side).
+    pub opencv_refit_grid: Option<usize>,
 }
 
 impl CalibrationJson {
-    /// The record of `calibration` (camera 0), with the OpenCV refit when one was made.
+    /// The document of `calibration` (camera 0) of `num_images` images on the range
+    /// `range_name`, with the OpenCV refit when one was made; `seconds` is the wall-clock time.
     pub fn new(
         calibration: &ImageCalibration,
+        range_name: &str,
+        pixel_pitch_given: bool,
         refit: Option<&Refit<OpenCvCamera>>,
         seconds: f64,
     ) -> Self {
-        let result = &calibration.result;
-        let cam = &calibration.network.cameras[0];
-        let sigma = IO_KEYS
-            .iter()
-            .copied()
-            .zip(
-                result
-                    .camera_sigma
-                    .first()
-                    .copied()
-                    .unwrap_or([None; io::SIZE]),
-            )
-            .collect();
-        let camera = CameraJson {
-            iop: io_object(&cam.iop),
-            sigma,
-            pixel_mm: cam.pixel_mm[0],
-            high_correlations: high_io_correlations(result, 0)
-                .into_iter()
-                .map(|(a, b, correlation)| CorrelationJson { a, b, correlation })
-                .collect(),
-        };
+        let title = format!(
+            "calibration of {} images on `{range_name}`",
+            calibration.images.len()
+        );
+        let adjustment = AdjustmentDocument::of_network(
+            &title,
+            &calibration.network,
+            &calibration.result,
+            &[],
+            None,
+            seconds,
+        );
         let images = calibration
             .images
             .iter()
@@ -135,33 +100,137 @@ impl CalibrationJson {
             })
             .collect();
         CalibrationJson {
-            schema_version: crate::JSON_SCHEMA_VERSION,
-            sigma0: result.sigma0,
-            sigma0_image: result.sigma0_image,
-            sigma0_control: result.sigma0_control,
+            adjustment,
+            pixel_pitch_given,
             sigma0_first: calibration.sigma0_first,
             sigma0_before_eccentricity: calibration.sigma0_before_eccentricity,
-            redundancy: result.redundancy,
-            num_observations: result.num_observations,
-            num_unknowns: result.num_unknowns,
-            num_points: calibration.network.points.len(),
             image_size_px: calibration.image_size_px,
             initial_focal_mm: calibration.initial_focal_mm,
             datum: match calibration.datum {
                 Datum::Control => "control",
                 Datum::Inner => "inner",
-            },
+            }
+            .to_string(),
             control_points: calibration.control_points,
             rejected_observations: calibration.rejected_observations,
+            reject_sigma: ImageCalibrationOptions::default().reject_sigma,
             eccentricity_corrected: calibration.eccentricity_corrected,
+            eccentricity_rms_px: calibration.eccentricity_rms_px,
             eccentricity_max_px: calibration.eccentricity_max_px,
-            camera,
+            eccentricity_not_applied: calibration.eccentricity_note.clone(),
             images,
             opencv_refit_rms_px: refit.map(|r| r.residual.rms_px),
             opencv_refit_max_px: refit.map(|r| r.residual.max_px),
             opencv_coefficients: refit.map(|r| r.camera.distortion.count()),
-            termination: result.summary.termination.name(),
-            seconds,
+            opencv_refit_grid: refit.map(|_| RefitOptions::default().grid),
         }
+    }
+
+    /// The text report: the adjustment report, a note when no pixel pitch was given, the
+    /// calibration summary and per-image table, the OpenCV refit's residuals.
+    pub fn text(&self) -> String {
+        let mut s = self.adjustment.text();
+        s.push('\n');
+        if !self.pixel_pitch_given {
+            s.push_str(
+                "NOTE: --pixel-mm not given: every length labelled mm is in pixels (pitch 1).\n\n",
+            );
+        }
+        let _ = writeln!(s, "Calibration from images");
+        let _ = writeln!(
+            s,
+            "  images {} ({} × {} px), initial c {:.3} mm, datum: {}{}",
+            self.images.len(),
+            self.image_size_px[0],
+            self.image_size_px[1],
+            self.initial_focal_mm,
+            match self.datum.as_str() {
+                "control" => "weighted control",
+                _ => "inner constraints",
+            },
+            match self.datum.as_str() {
+                "control" => format!(" ({} control targets)", self.control_points),
+                _ => String::new(),
+            }
+        );
+        let _ = writeln!(
+            s,
+            "  sigma0: first adjustment {:.3}, after re-identification {:.3}, final {:.3}",
+            self.sigma0_first, self.sigma0_before_eccentricity, self.adjustment.sigma0
+        );
+        let _ = writeln!(
+            s,
+            "  observations rejected (> {} sigma0): {}",
+            self.reject_sigma, self.rejected_observations
+        );
+        let _ = match &self.eccentricity_not_applied {
+            None => writeln!(
+                s,
+                "  eccentricity correction: {} observations, RMS {:.4} px, max {:.4} px",
+                self.eccentricity_corrected, self.eccentricity_rms_px, self.eccentricity_max_px
+            ),
+            Some(why) => writeln!(s, "  eccentricity correction: not applied ({why})"),
+        };
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "  {:<28} {:>6} {:>6} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>9} {:>9}",
+            "image",
+            "found",
+            "coded",
+            "rejblob",
+            "id-cod",
+            "id-pl",
+            "unmat",
+            "ambig",
+            "obs",
+            "resec px",
+            "rms px"
+        );
+        for im in &self.images {
+            let _ = writeln!(
+                s,
+                "  {:<28} {:>6} {:>6} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>9.2} {:>9.4}",
+                short_name(&im.name),
+                im.detected,
+                im.coded,
+                im.rejected_blobs,
+                im.coded_identified,
+                im.plain_identified,
+                im.unmatched,
+                im.ambiguous,
+                im.observations,
+                im.resection_rms_px,
+                im.residual_rms_px
+            );
+        }
+        if let (Some(n), Some(grid), Some(rms), Some(max)) = (
+            self.opencv_coefficients,
+            self.opencv_refit_grid,
+            self.opencv_refit_rms_px,
+            self.opencv_refit_max_px,
+        ) {
+            let _ = writeln!(
+                s,
+                "\nOpenCV export ({n} coefficients, refit on a {grid}² grid): RMS {rms:.2e} px, max {max:.2e} px",
+            );
+        }
+        s
+    }
+}
+
+/// The file name of a path (for the report table).
+fn short_name(name: &str) -> &str {
+    name.rsplit(['/', '\\']).next().unwrap_or(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::short_name;
+
+    #[test]
+    fn short_names() {
+        assert_eq!(short_name("/tmp/a/b.tif"), "b.tif");
+        assert_eq!(short_name("c:\\x\\y.png"), "y.png");
     }
 }

@@ -264,7 +264,9 @@ pub struct SensorJson {
 #[derive(Debug, Clone, Serialize)]
 pub struct GapJson {
     pub record: usize,
+    #[serde(rename = "start_s")]
     pub start: GpsTime,
+    #[serde(rename = "end_s")]
     pub end: GpsTime,
     pub missing_samples: usize,
     pub repair: &'static str,
@@ -273,6 +275,7 @@ pub struct GapJson {
 /// σ at the last written epoch in the JSON summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct LastEpochJson {
+    #[serde(rename = "time_s")]
     pub time: GpsTime,
     pub sigma_pos_ned_m: [f64; 3],
     pub sigma_vel_ned_m_per_s: [f64; 3],
@@ -296,7 +299,9 @@ pub struct InsSummaryJson {
     pub imu_file: String,
     pub gnss_file: String,
     pub imu_increments: usize,
+    #[serde(rename = "start_time_s")]
     pub start_time: GpsTime,
+    #[serde(rename = "end_time_s")]
     pub end_time: GpsTime,
     pub duration_s: f64,
     pub states: &'static str,

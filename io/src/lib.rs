@@ -43,8 +43,11 @@
 //! * [`sbet`] — Applanix SBET and SMRMSG binary trajectories (velocities stored in the
 //!   wander frame, z up; `SbetRecord::vel_in_ned` rotates them by the wander angle).
 
+pub mod adjustment_document;
 pub mod adjustment_json;
+mod adjustment_report;
 pub mod bal;
+pub mod bal_document;
 pub mod calibration_json;
 mod csv_table;
 pub mod dbat;
@@ -60,6 +63,7 @@ pub mod ins_data_set;
 pub mod ins_poses;
 pub mod ins_processing;
 pub mod interchange;
+pub mod io_values;
 pub mod kfgins;
 pub mod kfgins_filter;
 pub mod orientations_csv;
@@ -83,7 +87,7 @@ pub use error::IoError;
 /// The version of the JSON documents of `--json` (the `schema_version` key of each), described
 /// key by key in `docs/json-schema.md` (`orient schema`). Raised when a key changes meaning or
 /// is removed.
-pub const JSON_SCHEMA_VERSION: u32 = 1;
+pub const JSON_SCHEMA_VERSION: u32 = 2;
 
 use std::ffi::OsString;
 use std::fs;

@@ -27,6 +27,7 @@ use std::path::Path;
 use nalgebra::Point3;
 use orient_ins::crs::Crs;
 use orient_ins::{Ellipsoid, Geodetic, LocalFrame};
+use serde::{Deserialize, Serialize};
 
 use crate::dbat::{DbatScript, ObjectPoint};
 use crate::IoError;
@@ -159,51 +160,67 @@ impl UserCrs {
             .collect()
     }
 
-    /// The JSON object `points_in_crs`.
-    pub fn json(&self, points: &[(u64, &'static str, Point3<f64>)]) -> serde_json::Value {
+    /// The `points_in_crs` of the adjustment document: `(id, kind, adjusted map point)` in the
+    /// user CRS.
+    pub fn document(&self, points: &[(u64, &'static str, Point3<f64>)]) -> PointsInCrsDocument {
         let o = &self.frame.origin;
-        let rows: Vec<serde_json::Value> = self
-            .rows(points)
-            .iter()
-            .map(|r| {
-                serde_json::json!({
-                    "id": r.id,
-                    "kind": r.kind,
-                    "coordinates": r.adjusted,
-                    "given": r.given,
-                    "map_m": [r.map.x, r.map.y, r.map.z],
+        PointsInCrsDocument {
+            crs: self.crs.to_string(),
+            axes: self.crs.axis_names().map(str::to_string),
+            map_origin_deg_m: [o.lat.to_degrees(), o.lon.to_degrees(), o.height],
+            map_origin_from: self.origin_source.clone(),
+            points: self
+                .rows(points)
+                .into_iter()
+                .map(|r| PointInCrs {
+                    id: r.id,
+                    kind: r.kind.to_string(),
+                    coordinates: r.adjusted,
+                    given: r.given,
+                    map_m: r.map.coords.into(),
                 })
-            })
-            .collect();
-        serde_json::json!({
-            "crs": self.crs.to_string(),
-            "axes": self.crs.axis_names(),
-            "map_origin_deg_m": [o.lat.to_degrees(), o.lon.to_degrees(), o.height],
-            "map_origin_from": self.origin_source,
-            "points": rows,
-        })
+                .collect(),
+        }
     }
+}
 
+/// The control and check points in the user CRS (the adjustment document's `points_in_crs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointsInCrsDocument {
+    /// `geodetic`, `ecef` or `utm:33N`.
+    pub crs: String,
+    /// The names (with units) of its three coordinates.
+    pub axes: [String; 3],
+    pub map_origin_deg_m: [f64; 3],
+    /// Where the map origin came from (text).
+    pub map_origin_from: String,
+    pub points: Vec<PointInCrs>,
+}
+
+/// One point in the user CRS: adjusted and given coordinates (units of `axes`), map (m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointInCrs {
+    pub id: u64,
+    /// `control` or `check`.
+    pub kind: String,
+    pub coordinates: [f64; 3],
+    pub given: Option<[f64; 3]>,
+    pub map_m: [f64; 3],
+}
+
+impl PointsInCrsDocument {
     /// The report section.
-    pub fn text(&self, points: &[(u64, &'static str, Point3<f64>)]) -> String {
-        let o = &self.frame.origin;
-        let axes = self.crs.axis_names();
+    pub fn text(&self) -> String {
+        let (o, axes) = (self.map_origin_deg_m, &self.axes);
         let mut t = String::new();
         let _ = writeln!(
             t,
             "\nControl and check points in {} ({}, {}, {}); map frame ENU at {:.9}°, {:.9}°, {:.3} m ({})",
-            self.crs,
-            axes[0],
-            axes[1],
-            axes[2],
-            o.lat.to_degrees(),
-            o.lon.to_degrees(),
-            o.height,
-            self.origin_source
+            self.crs, axes[0], axes[1], axes[2], o[0], o[1], o[2], self.map_origin_from
         );
-        let angular = matches!(self.crs, Crs::Geodetic);
-        for r in self.rows(points) {
-            let c = r.adjusted;
+        let angular = self.crs == Crs::Geodetic.to_string();
+        for r in &self.points {
+            let c = r.coordinates;
             let _ = if angular {
                 writeln!(
                     t,

@@ -31,7 +31,6 @@
 use anyhow::{Context, Result};
 use nalgebra::UnitQuaternion;
 use orient_ins::{GpsTime, ARCSEC};
-use orient_io::calibration_json::io_object;
 use orient_io::dbat_write::{
     write_dbat_project, DbatCamera, DbatFileNames, DbatImagePointRecord, DbatImageRecord,
     DbatPointRecord, DbatProject,
@@ -39,6 +38,7 @@ use orient_io::dbat_write::{
 use orient_io::dem::{write_esri_grid, EsriGrid};
 use orient_io::exposures_write::{write_eop_rph_csv, write_exposures, EopRphRow};
 use orient_io::ins_data_set::write_ins_data_set;
+use orient_io::io_values::IoValues;
 use orient_io::output_folder::OutputFolder;
 use orient_testranges::aims::{nominal_rot_body_from_cam, simulate, AimsMission, AimsSpec};
 use orient_testranges::aims_network::IsoSetup;
@@ -171,8 +171,8 @@ fn truth_json(m: &AimsMission, setup: &IsoSetup) -> serde_json::Value {
             [nominal[(1, 0)], nominal[(1, 1)], nominal[(1, 2)]],
             [nominal[(2, 0)], nominal[(2, 1)], nominal[(2, 2)]],
         ],
-        "io_true": io_object(&m.iop),
-        "io_nominal": io_object(&setup.initial_camera(m).iop),
+        "io_true": IoValues::from(&m.iop),
+        "io_nominal": IoValues::from(&setup.initial_camera(m).iop),
         "boresight_arcsec": [delta.x * ARCSEC, delta.y * ARCSEC, delta.z * ARCSEC],
         "lever_arm_m": [
             m.boresight_offset_in_body.x,

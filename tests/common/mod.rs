@@ -81,14 +81,23 @@ pub fn undocumented_keys(value: &serde_json::Value, command: &str) -> Vec<String
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/json-schema.md"),
     )
     .expect("docs/json-schema.md");
-    let heading = format!("## `orient {command} --json`");
-    let section: String = doc
-        .split("\n## ")
-        .find(|s| format!("## {s}").starts_with(&heading))
-        .unwrap_or_else(|| panic!("no section {heading}"))
-        .to_string();
-    let documented: std::collections::BTreeSet<&str> = section
+    let section = |command: &str| -> String {
+        let heading = format!("## `orient {command} --json`");
+        doc.split("\n## ")
+            .find(|s| format!("## {s}").starts_with(&heading))
+            .unwrap_or_else(|| panic!("no section {heading}"))
+            .to_string()
+    };
+    let own = section(command);
+    // "Includes the keys of `orient OTHER --json`" adds that section's keys.
+    let included = own
         .lines()
+        .find_map(|l| l.strip_prefix("Includes the keys of `orient "))
+        .and_then(|rest| rest.split(" --json`").next())
+        .map(section);
+    let documented: std::collections::BTreeSet<&str> = std::iter::once(&own)
+        .chain(included.as_ref())
+        .flat_map(|s| s.lines())
         .filter_map(|l| l.strip_prefix("| `")?.split('`').next())
         .collect();
     let mut keys = std::collections::BTreeSet::new();

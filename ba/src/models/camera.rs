@@ -58,11 +58,20 @@ pub mod io {
     pub const SIZE: usize = 10;
     /// Names, in block order, for reports.
     pub const NAMES: [&str; SIZE] = ["c", "xp", "yp", "K1", "K2", "K3", "P1", "P2", "B1", "B2"];
-    /// Keys with their unit, in block order, for files (JSON calibration and reports): the
+    /// Keys with their unit, in block order, for files (JSON documents and reports): the
     /// parameters are stored in these units (mm, and K1…P2 in the powers of mm of the module
-    /// doc, so that `k1` is in mm⁻² when `r` is in mm; B1, B2 unitless).
+    /// doc: `k1_per_mm2` is K1 in mm⁻² with `r` in mm; B1, B2 unitless).
     pub const KEYS: [&str; SIZE] = [
-        "c_mm", "xp_mm", "yp_mm", "k1", "k2", "k3", "p1", "p2", "b1", "b2",
+        "c_mm",
+        "xp_mm",
+        "yp_mm",
+        "k1_per_mm2",
+        "k2_per_mm4",
+        "k3_per_mm6",
+        "p1_per_mm",
+        "p2_per_mm",
+        "b1",
+        "b2",
     ];
     /// The unit of each parameter, in block order (`""`: unitless).
     pub const UNITS: [&str; SIZE] = [
