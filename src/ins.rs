@@ -54,10 +54,11 @@ pub fn run(paths: &InsPaths, options: &ProcessingOptions, week: u32, json: bool)
         zupt: options.zupt,
         output_interval_s: options.output_interval_s,
     };
+    let document = summary.json();
     if json {
-        println!("{}", serde_json::to_value(summary.json())?);
+        println!("{}", serde_json::to_string(&document)?);
     } else {
-        print!("{}", summary.text());
+        print!("{}", document.text());
     }
     Ok(())
 }

@@ -306,6 +306,8 @@ pub struct InsSummaryJson {
     pub duration_s: f64,
     pub states: &'static str,
     pub state_dimension: usize,
+    /// The blocks of the error state (`position`, `velocity`, …, in state order).
+    pub state_blocks: Vec<&'static str>,
     pub state_names: Vec<String>,
     pub imu_gaps: Vec<GapJson>,
     pub gnss_fixes: usize,
@@ -313,11 +315,17 @@ pub struct InsSummaryJson {
     pub gnss_accepted: usize,
     pub gnss_refused: usize,
     pub gnss_innovation_rms_ned_m: [f64; 3],
+    /// Automatic zero-velocity updates: on, accepted, refused, velocity RMS at them (m/s).
+    pub zupt: bool,
     pub zupt_accepted: usize,
+    pub zupt_refused: usize,
+    pub zupt_velocity_rms_ned_m_per_s: [f64; 3],
     pub sensors: std::collections::BTreeMap<String, SensorJson>,
     pub last_epoch: Option<LastEpochJson>,
     pub smoothed: bool,
     pub epochs_written: usize,
+    /// The output interval (s; 0: every IMU epoch).
+    pub output_interval_s: f64,
     pub files: Vec<String>,
     pub seconds: SecondsJson,
 }
@@ -342,7 +350,7 @@ impl InsSummary<'_> {
             .collect()
     }
 
-    fn states_line(&self) -> String {
+    fn state_blocks(&self) -> Vec<&'static str> {
         let l = &self.processed.pass.layout;
         let mut blocks = vec![
             "position",
@@ -361,12 +369,7 @@ impl InsSummary<'_> {
                 blocks.push(name);
             }
         }
-        format!(
-            "{} ({} states: {})",
-            selection_name(&self.selection),
-            l.dim,
-            blocks.join(", ")
-        )
+        blocks
     }
 
     fn first_time(&self) -> GpsTime {
@@ -385,110 +388,11 @@ impl InsSummary<'_> {
         [&self.files.nav, &self.files.sbet, &self.files.smrmsg].map(|p| p.display().to_string())
     }
 
-    /// The text summary, one line per item.
-    pub fn text(&self) -> String {
-        let (input, pass) = (self.input, &self.processed.pass);
-        let mut t = String::new();
-        let gnss = update_stats(pass, MeasurementKind::Position);
-        let _ = writeln!(
-            t,
-            "orient ins: {:.1} s of IMU data from {} ({} increments, {:.3} – {:.3} s), {} GNSS fixes in {}",
-            self.duration(),
-            input.imu_path.display(),
-            input.imu.len(),
-            self.first_time(),
-            self.last_time(),
-            input.gnss_in_file,
-            input.gnss_path.display()
-        );
-        let _ = writeln!(t, "error state: {}", self.states_line());
-        match input
-            .gaps
-            .iter()
-            .max_by(|a, b| (a.end - a.start).total_cmp(&(b.end - b.start)))
-        {
-            None => {
-                let _ = writeln!(t, "IMU gaps: none");
-            }
-            Some(g) => {
-                let _ = writeln!(
-                    t,
-                    "IMU gaps: {} (longest {:.3} s before {:.3} s, {} samples missing) — each \
-                     integrated as one long interval",
-                    input.gaps.len(),
-                    g.end - g.start,
-                    g.end,
-                    g.missing_samples
-                );
-            }
-        }
-        let rms = gnss.innovation_rms_ned;
-        let _ = writeln!(
-            t,
-            "GNSS position updates: {} accepted, {} refused by the χ² gate (0.999), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m",
-            gnss.accepted, gnss.refused, pass.outside_imu, rms[0], rms[1], rms[2]
-        );
-        if self.zupt {
-            let z = update_stats(pass, MeasurementKind::ZeroVelocity);
-            let rms = z.innovation_rms_ned;
-            let _ = writeln!(
-                t,
-                "zero-velocity updates (automatic): {} accepted, {} refused; velocity RMS at them N {:.4} E {:.4} D {:.4} m/s",
-                z.accepted, z.refused, rms[0], rms[1], rms[2]
-            );
-        }
-        let _ = writeln!(t, "final sensor estimates (± 1σ):");
-        for (name, unit, [v, s]) in self.sensor_blocks() {
-            let _ = writeln!(
-                t,
-                "  {name:<20} {:>10.4} {:>10.4} {:>10.4}  ± {:.4} {:.4} {:.4} {unit}",
-                v[0], v[1], v[2], s[0], s[1], s[2]
-            );
-        }
-        if let Some(last) = self.processed.epochs.last() {
-            let a = last.sigma_roll_pitch_heading().map(|x| x * ARCSEC);
-            let _ = writeln!(
-                t,
-                "σ at the last epoch: position N {:.4} E {:.4} D {:.4} m, roll {:.2}″ pitch {:.2}″ heading {:.2}″",
-                last.sigma[0], last.sigma[1], last.sigma[2], a[0], a[1], a[2]
-            );
-        }
-        let [nav, sbet, smrmsg] = self.file_names();
-        let _ = writeln!(
-            t,
-            "solution: {} — {} epochs written ({}): {nav}, {sbet}, {smrmsg}",
-            if self.processed.smoothed {
-                "RTS smoothed"
-            } else {
-                "forward filter"
-            },
-            self.processed.epochs.len(),
-            if self.output_interval_s > 0.0 {
-                format!("every {} s", self.output_interval_s)
-            } else {
-                "every epoch".to_string()
-            },
-        );
-        let _ = writeln!(
-            t,
-            "time: reading {:.2} s, forward filter {:.2} s, {} {:.2} s, writing {:.2} s",
-            input.read_seconds,
-            self.processed.forward_seconds,
-            if self.processed.smoothed {
-                "smoother"
-            } else {
-                "solution"
-            },
-            self.processed.smooth_seconds,
-            self.files.write_seconds
-        );
-        t
-    }
-
     /// The JSON summary.
     pub fn json(&self) -> InsSummaryJson {
         let (input, pass) = (self.input, &self.processed.pass);
         let gnss = update_stats(pass, MeasurementKind::Position);
+        let zupt = update_stats(pass, MeasurementKind::ZeroVelocity);
         let sensors = self
             .sensor_blocks()
             .into_iter()
@@ -512,6 +416,7 @@ impl InsSummary<'_> {
             duration_s: self.duration(),
             states: selection_name(&self.selection),
             state_dimension: pass.layout.dim,
+            state_blocks: self.state_blocks(),
             state_names: pass.layout.names(),
             imu_gaps: input
                 .gaps
@@ -529,11 +434,15 @@ impl InsSummary<'_> {
             gnss_accepted: gnss.accepted,
             gnss_refused: gnss.refused,
             gnss_innovation_rms_ned_m: gnss.innovation_rms_ned,
-            zupt_accepted: update_stats(pass, MeasurementKind::ZeroVelocity).accepted,
+            zupt: self.zupt,
+            zupt_accepted: zupt.accepted,
+            zupt_refused: zupt.refused,
+            zupt_velocity_rms_ned_m_per_s: zupt.innovation_rms_ned,
             sensors,
             last_epoch,
             smoothed: self.processed.smoothed,
             epochs_written: self.processed.epochs.len(),
+            output_interval_s: self.output_interval_s,
             files: self.file_names().to_vec(),
             seconds: SecondsJson {
                 reading: input.read_seconds,
@@ -542,5 +451,112 @@ impl InsSummary<'_> {
                 writing: self.files.write_seconds,
             },
         }
+    }
+}
+
+impl InsSummaryJson {
+    /// The text summary, one line per item, rendered from this document.
+    pub fn text(&self) -> String {
+        let mut t = String::new();
+        let _ = writeln!(
+            t,
+            "orient ins: {:.1} s of IMU data from {} ({} increments, {:.3} – {:.3} s), {} GNSS fixes in {}",
+            self.duration_s,
+            self.imu_file,
+            self.imu_increments,
+            self.start_time,
+            self.end_time,
+            self.gnss_fixes,
+            self.gnss_file
+        );
+        let _ = writeln!(
+            t,
+            "error state: {} ({} states: {})",
+            self.states,
+            self.state_dimension,
+            self.state_blocks.join(", ")
+        );
+        match self
+            .imu_gaps
+            .iter()
+            .max_by(|a, b| (a.end - a.start).total_cmp(&(b.end - b.start)))
+        {
+            None => {
+                let _ = writeln!(t, "IMU gaps: none");
+            }
+            Some(g) => {
+                let _ = writeln!(
+                    t,
+                    "IMU gaps: {} (longest {:.3} s before {:.3} s, {} samples missing) — each \
+                     integrated as one long interval",
+                    self.imu_gaps.len(),
+                    g.end - g.start,
+                    g.end,
+                    g.missing_samples
+                );
+            }
+        }
+        let rms = self.gnss_innovation_rms_ned_m;
+        let _ = writeln!(
+            t,
+            "GNSS position updates: {} accepted, {} refused by the χ² gate (0.999), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m",
+            self.gnss_accepted, self.gnss_refused, self.gnss_outside_imu, rms[0], rms[1], rms[2]
+        );
+        if self.zupt {
+            let rms = self.zupt_velocity_rms_ned_m_per_s;
+            let _ = writeln!(
+                t,
+                "zero-velocity updates (automatic): {} accepted, {} refused; velocity RMS at them N {:.4} E {:.4} D {:.4} m/s",
+                self.zupt_accepted, self.zupt_refused, rms[0], rms[1], rms[2]
+            );
+        }
+        let _ = writeln!(t, "final sensor estimates (± 1σ):");
+        for (name, e) in &self.sensors {
+            let (v, s) = (e.value, e.sigma);
+            let _ = writeln!(
+                t,
+                "  {name:<20} {:>10.4} {:>10.4} {:>10.4}  ± {:.4} {:.4} {:.4} {}",
+                v[0], v[1], v[2], s[0], s[1], s[2], e.unit
+            );
+        }
+        if let Some(last) = &self.last_epoch {
+            let (p, a) = (last.sigma_pos_ned_m, last.sigma_roll_pitch_heading_arcsec);
+            let _ = writeln!(
+                t,
+                "σ at the last epoch: position N {:.4} E {:.4} D {:.4} m, roll {:.2}″ pitch {:.2}″ heading {:.2}″",
+                p[0], p[1], p[2], a[0], a[1], a[2]
+            );
+        }
+        let _ = writeln!(
+            t,
+            "solution: {} — {} epochs written ({}): {}",
+            if self.smoothed {
+                "RTS smoothed"
+            } else {
+                "forward filter"
+            },
+            self.epochs_written,
+            if self.output_interval_s > 0.0 {
+                format!("every {} s", self.output_interval_s)
+            } else {
+                "every epoch".to_string()
+            },
+            self.files.join(", ")
+        );
+        let sec = &self.seconds;
+        let _ = writeln!(
+            t,
+            "time: reading {:.2} s, forward filter {:.2} s, {} {:.2} s, writing {:.2} s",
+            sec.reading,
+            sec.forward,
+            if self.smoothed {
+                "smoother"
+            } else {
+                "solution"
+            },
+            sec.smoother,
+            sec.writing
+        );
+        t
     }
 }
