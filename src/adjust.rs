@@ -11,7 +11,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use orient_calib::project::{
-    adjust_project, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
+    adjust_project_with_progress, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
 };
 use orient_calib::{system_calibration_text, text_report};
 use orient_ins::crs::Crs;
@@ -22,6 +22,7 @@ use orient_io::user_crs::{self, UserCrs};
 
 use crate::gnss_ins_args::{CalibrationArgs, InsSourceArgs};
 use crate::output_args::OutputArgs;
+use crate::progress::Reporter;
 
 /// The options of `orient adjust` (see `orient adjust --help`).
 #[derive(Args, Debug)]
@@ -110,8 +111,15 @@ struct Loaded {
 pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
     let path = &req.project;
     let loaded = load(req)?;
-    let adjusted = adjust_project(&loaded.project, loaded.initial, &req.options())
-        .with_context(|| path.display().to_string())?;
+    let mut reporter = Reporter::new("adjust");
+    let adjusted = adjust_project_with_progress(
+        &loaded.project,
+        loaded.initial,
+        &req.options(),
+        &mut |it| reporter.iteration(it),
+    )
+    .with_context(|| path.display().to_string())?;
+    drop(reporter);
     let seconds = start.elapsed().as_secs_f64();
     let (net, result) = (&adjusted.network, &adjusted.result);
     let mut text = text_report(&loaded.title, net, result, &adjusted.check_points, seconds);

@@ -96,7 +96,7 @@ pub fn detect_all(paths: &[PathBuf], quiet: bool) -> Result<Vec<Detections>> {
             let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             if !quiet {
                 match &r {
-                    Ok(d) => eprintln!(
+                    Ok(d) => tracing::info!(
                         "[{k}/{n}] {}: {} targets ({} coded), {} blobs rejected, {:.2} s",
                         path.display(),
                         d.targets.len(),
@@ -107,7 +107,7 @@ pub fn detect_all(paths: &[PathBuf], quiet: bool) -> Result<Vec<Detections>> {
                             .count(),
                         t.elapsed().as_secs_f64()
                     ),
-                    Err(_) => eprintln!("[{k}/{n}] {}: failed", path.display()),
+                    Err(_) => tracing::info!("[{k}/{n}] {}: failed", path.display()),
                 }
             }
             r
@@ -151,7 +151,7 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     let calibration = pool
         .install(|| {
             calibrate_from_detections(&range, &detections, &options(args), &mut |line| {
-                eprintln!("{line}")
+                tracing::info!("{line}")
             })
         })
         .with_context(|| format!("calibration on `{}`", args.range.display()))?;
@@ -160,7 +160,7 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
         None => None,
     };
     if let Some(note) = export.as_ref().and_then(|e| e.note.as_ref()) {
-        eprintln!("{note}");
+        tracing::info!("{note}");
     }
     let refit = export.as_ref().map(|e| &e.refit);
     let seconds = start.elapsed().as_secs_f64();
@@ -192,7 +192,7 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     }
     if let (Some(path), Some(r)) = (&args.opencv_yaml, refit) {
         orient_io::interchange::opencv_yaml::write_opencv_yaml(path, &r.camera)?;
-        eprintln!(
+        tracing::info!(
             "wrote {} (refit RMS {:.2e} px, max {:.2e} px)",
             path.display(),
             r.residual.rms_px,

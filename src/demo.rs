@@ -6,15 +6,19 @@ use std::time::Instant;
 
 use anyhow::Result;
 use orient_calib::CheckPointSummary;
-use orient_testranges::demo::{run_demo, CalibrationRow, Demo, DemoOptions, SEED_TABLE9_RMS};
+use orient_testranges::demo::{run_demo_with_progress, CalibrationRow, Demo, DemoOptions, SEED_TABLE9_RMS};
 use serde_json::{json, Value};
+
+use crate::progress::Reporter;
 
 /// Runs the demo with `threads` workers and prints the report (or JSON with `json_out`).
 pub fn run(threads: usize, json_out: bool) -> Result<()> {
     let start = Instant::now();
     let mut options = DemoOptions::default();
     options.solver.num_threads = threads;
-    let demo = run_demo(&options)?;
+    let mut reporter = Reporter::new("demo");
+    let demo = run_demo_with_progress(&options, &mut |p| reporter.task(p))?;
+    drop(reporter);
     let seconds = start.elapsed().as_secs_f64();
     if json_out {
         let rms = |s: &CheckPointSummary| json!(s.rms);

@@ -5,8 +5,13 @@
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use orient_ins::error_state::StateSelection;
-use orient_ins::processing::{process, ProcessingOptions};
-use orient_io::ins_processing::{read_input, write_solution, InsPaths, InsSummary};
+use orient_ins::processing::{process_with_progress, ProcessingOptions};
+use orient_ins::Progress;
+use orient_io::ins_processing::{
+    read_input_with_progress, write_solution_with_progress, InsPaths, InsSummary,
+};
+
+use crate::progress::Reporter;
 
 /// `--states`: the error-state blocks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -36,16 +41,20 @@ pub fn output_interval(text: &str) -> Result<f64, String> {
 
 /// Reads, processes and writes one run and prints its summary (`json`: as one JSON object).
 pub fn run(paths: &InsPaths, options: &ProcessingOptions, week: u32, json: bool) -> Result<()> {
-    let input = read_input(paths)?;
-    let processed = process(
+    let mut reporter = Reporter::new("ins");
+    let mut progress = |p: Progress<'_>| reporter.task(p);
+    let input = read_input_with_progress(paths, &mut progress)?;
+    let processed = process_with_progress(
         &input.integration,
         &input.initial,
         &input.imu,
         &input.measurements,
         options,
+        &mut progress,
     )
     .with_context(|| format!("processing {}", input.imu_path.display()))?;
-    let files = write_solution(&input, &processed, week)?;
+    let files = write_solution_with_progress(&input, &processed, week, &mut progress)?;
+    drop(reporter);
     let summary = InsSummary {
         input: &input,
         processed: &processed,

@@ -21,6 +21,7 @@ mod georef;
 mod gnss_ins_args;
 mod ins;
 mod output_args;
+mod progress;
 mod simulate;
 
 #[derive(Parser)]
@@ -31,9 +32,21 @@ mod simulate;
     long_about = "Photogrammetric bundle adjustment with integrated GPS/INS.\n\n\
                   Conventions (frames, boresight and ω φ κ angles, mounting matrices, pixel \
                   origin, camera model, time offset sign, SBET/SMRMSG/EOP/KF-GINS fields, \
-                  units): docs/conventions.md"
+                  units): docs/conventions.md\n\n\
+                  stdout carries only results (the report, or exactly one JSON document with \
+                  --json); messages and progress go to stderr. Progress of long work: a bar \
+                  on a terminal, otherwise lines `COMMAND: TASK P % (DONE of TOTAL UNIT)` at \
+                  every 10 % (a solver: `COMMAND: iteration K, cost C` every 2 s); \
+                  ORIENT_PROGRESS=lines forces the lines, ORIENT_PROGRESS=off (or -q) turns \
+                  progress off (docs/outputs.md §Progress and messages)."
 )]
 struct Cli {
+    /// No progress and no messages on stderr, only errors (exit code and stdout unchanged).
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// More messages on stderr: -v debug (e.g. the time of each task), -vv trace.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count, conflicts_with = "quiet")]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
@@ -240,6 +253,7 @@ impl SolverArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    progress::init(cli.quiet, cli.verbose);
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -268,7 +282,7 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
             let mut problem = scene.problem.clone();
-            let summary = solve_bal(&mut problem, &solver, start)?;
+            let summary = solve_bal("demo-bal", &mut problem, &solver, start)?;
             if !solver.json {
                 let rms = (2.0 * summary.final_cost / summary.num_residuals as f64).sqrt();
                 println!(
@@ -335,7 +349,7 @@ fn run(cli: Cli) -> Result<()> {
             output,
         } => {
             let mut problem = orient_io::bal::read_bal(&file)?;
-            let summary = solve_bal(&mut problem, &solver, start)?;
+            let summary = solve_bal("bal", &mut problem, &solver, start)?;
             if let Some(out) = output {
                 orient_io::bal::write_bal(&out, &problem)
                     .with_context(|| format!("writing {}", out.display()))?;
@@ -349,14 +363,23 @@ fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
-/// Builds, solves and reports a BAL problem; `problem` receives the estimates.
-fn solve_bal(problem: &mut BalProblem, args: &SolverArgs, start: Instant) -> Result<Summary> {
+/// Builds, solves and reports a BAL problem; `problem` receives the estimates. With `--json`
+/// the iterations are shown as progress of `command` on stderr.
+fn solve_bal(
+    command: &'static str,
+    problem: &mut BalProblem,
+    args: &SolverArgs,
+    start: Instant,
+) -> Result<Summary> {
     let options = args.options()?;
     let (mut ls, blocks) = problem.build_problem()?;
     let behind = problem.num_behind_camera();
     let json = args.json;
+    let mut reporter = progress::Reporter::new(command);
     let mut print = |it: &IterationSummary| {
-        if !json {
+        if json {
+            reporter.iteration(it);
+        } else {
             if it.iteration == 0 {
                 println!("{}", Summary::iteration_header());
             }

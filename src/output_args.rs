@@ -56,7 +56,7 @@ impl OutputArgs {
         }
     }
 
-    /// Writes the folder when `--out` was given, one line per file on stderr.
+    /// Writes the folder when `--out` was given, one message per file (stderr, `tracing`).
     pub fn write(&self, outputs: &AdjustmentOutputs<'_>) -> Result<()> {
         let Some(dir) = &self.out else {
             return Ok(());
@@ -64,12 +64,12 @@ impl OutputArgs {
         let report = write_outputs(dir, outputs)?;
         for f in &report.written {
             match f.note.as_str() {
-                "" => eprintln!("wrote {}", f.path.display()),
-                note => eprintln!("wrote {} ({note})", f.path.display()),
+                "" => tracing::info!("wrote {}", f.path.display()),
+                note => tracing::info!("wrote {} ({note})", f.path.display()),
             }
         }
         for why in &report.skipped {
-            eprintln!("skipped {why}");
+            tracing::info!("skipped {why}");
         }
         Ok(())
     }

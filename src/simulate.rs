@@ -8,9 +8,12 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use orient_ins::sensors::ImuGrade;
-use orient_io::ins_data_set::write_ins_data_set;
+use orient_ins::Progress;
+use orient_io::ins_data_set::write_ins_data_set_with_progress;
 use orient_io::output_folder::OutputFolder;
-use orient_testranges::ins_simulation::{simulate_ins, InsSimulationSpec, PlanKind};
+use orient_testranges::ins_simulation::{simulate_ins_with_progress, InsSimulationSpec, PlanKind};
+
+use crate::progress::Reporter;
 
 mod aims;
 
@@ -98,9 +101,12 @@ pub fn run(
         grade: grade.grade(),
         ..spec
     };
-    let sim = simulate_ins(&spec).context("the simulation")?;
-    write_ins_data_set(folder.path(), &sim.data)?;
+    let mut reporter = Reporter::new("simulate");
+    let mut progress = |p: Progress<'_>| reporter.task(p);
+    let sim = simulate_ins_with_progress(&spec, &mut progress).context("the simulation")?;
+    write_ins_data_set_with_progress(folder.path(), &sim.data, &mut progress)?;
     folder.commit()?;
+    drop(reporter);
     println!(
         "simulated {:.0} s of {} motion at {} Hz ({} IMU, seed {}): {} IMU \
          increments, {} GNSS fixes (σ 2/2/3 cm, lever arm 0.136/−0.301/−0.184 m), truth, \

@@ -17,7 +17,7 @@
 use nalgebra::Point3;
 use orient_ba::models::camera::NOT_IN_FRONT;
 use orient_ba::models::network::{AdjustmentResult, Network, ObjectPoint, Observation, PointKind};
-use orient_ba::{BaError, Options};
+use orient_ba::{BaError, IterationSummary, Options};
 
 use crate::check_points::{evaluate_check_points, CheckPoint, CheckPointOptions};
 use crate::range::bootstrap;
@@ -191,6 +191,17 @@ pub fn adjust_project(
     initial: InitialValues,
     options: &ProjectOptions,
 ) -> Result<ProjectAdjustment, CalibError> {
+    adjust_project_with_progress(project, initial, options, &mut |_| {})
+}
+
+/// [`adjust_project`], calling `iteration` after every iteration of the adjustment's solver
+/// (`orient_ba::solve_with_callback`; it only observes).
+pub fn adjust_project_with_progress(
+    project: &Project,
+    initial: InitialValues,
+    options: &ProjectOptions,
+    iteration: &mut (dyn FnMut(&IterationSummary) + Send),
+) -> Result<ProjectAdjustment, CalibError> {
     let in_adjustment = options.check_points == CheckPointMode::InAdjustment;
     let (mut net, index) = if in_adjustment {
         let (net, index) = with_check_points(
@@ -221,8 +232,8 @@ pub fn adjust_project(
         InitialValues::AsGiven => None,
     };
     let result = match options.datum {
-        Datum::Control => net.adjust(&options.solver),
-        Datum::Free => net.adjust_free_network(&options.solver),
+        Datum::Control => net.adjust_with_callback(&options.solver, iteration),
+        Datum::Free => net.adjust_free_network_with_callback(&options.solver, iteration),
     }
     .map_err(|e| hint_mounting(CalibError::Adjustment(e), assumed_mounting))?;
     let mut points: Vec<(u64, &'static str, Point3<f64>)> = net

@@ -25,6 +25,7 @@ use crate::error_state::{
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::kalman::{KalmanFilter, CHI2_999};
 use crate::mechanization::{mechanize, ImuIncrement, NavState};
+use crate::progress::{ignore_progress, Progress, ProgressFn};
 use crate::rotation::skew;
 use crate::sensors::GnssFix;
 use crate::time::GpsTime;
@@ -684,6 +685,21 @@ pub fn run_forward(
     imu: &[ImuIncrement],
     measurements: &[Measurement],
 ) -> Result<ForwardPass, InsError> {
+    run_forward_with_progress(opts, init, imu, measurements, &mut ignore_progress)
+}
+
+/// The number of IMU increments between two progress reports of the forward pass.
+const PROGRESS_INCREMENTS: usize = 4096;
+
+/// [`run_forward`], reporting the task `"forward filter"` to `progress` every
+/// [`PROGRESS_INCREMENTS`] increments and at the end: seconds of data from `imu[0]`.
+pub fn run_forward_with_progress(
+    opts: &IntegrationOptions,
+    init: &InitialState,
+    imu: &[ImuIncrement],
+    measurements: &[Measurement],
+    progress: &mut ProgressFn<'_>,
+) -> Result<ForwardPass, InsError> {
     check_inputs(imu, measurements)?;
     let offset = (init.state.time - imu[0].time).abs();
     if offset.is_nan() || offset > EPOCH_TOLERANCE {
@@ -706,7 +722,18 @@ pub fn run_forward(
             .count();
     let mut prev = filter.sensors.compensate(&imu[0]);
     let mut stillness = StillnessWindow::default();
-    for raw in &imu[1..] {
+    let report = |progress: &mut ProgressFn<'_>, t: GpsTime| {
+        progress(Progress {
+            task: "forward filter",
+            done: t - imu[0].time,
+            total: end - imu[0].time,
+            unit: "s",
+        })
+    };
+    for (k, raw) in imu[1..].iter().enumerate() {
+        if k % PROGRESS_INCREMENTS == 0 {
+            report(progress, raw.time - raw.dt);
+        }
         let mut raw = *raw;
         // Measurements strictly inside the interval: split the increment at each.
         while next_m < measurements.len()
@@ -776,6 +803,7 @@ pub fn run_forward(
     }
     filter.pass.final_sensors = filter.sensors;
     filter.pass.final_covariance = filter.kf.p.clone();
+    report(progress, end);
     Ok(filter.pass)
 }
 

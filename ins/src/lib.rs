@@ -45,6 +45,7 @@ pub mod integration;
 pub mod kalman;
 pub mod mechanization;
 pub mod processing;
+pub mod progress;
 pub mod rotation;
 pub mod sampling;
 pub mod sensors;
@@ -66,6 +67,7 @@ pub use geodesy::{
     rot_ecef_from_enu, rot_ecef_from_ned, rot_ned_from_enu, Ellipsoid, Geodetic, LocalFrame,
 };
 pub use mechanization::{mechanize, ImuIncrement, NavState};
+pub use progress::{Progress, ProgressFn};
 pub use rotation::{
     exp_and_left_jacobian_so3, exp_so3, left_jacobian_so3, log_so3, nearest_rotation,
     quaternion_rotate, quaternion_rotate_jacobian, right_jacobian_inv_so3, right_jacobian_so3,

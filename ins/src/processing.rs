@@ -13,9 +13,11 @@ use nalgebra::Vector3;
 
 use crate::error_state::StateSelection;
 use crate::integration::{
-    run_forward, ForwardPass, InitialState, IntegrationOptions, Measurement, MeasurementKind,
+    run_forward_with_progress, ForwardPass, InitialState, IntegrationOptions, Measurement,
+    MeasurementKind,
 };
-use crate::smoother::{forward_solution, smooth, SolutionEpoch};
+use crate::progress::{ignore_progress, ProgressFn};
+use crate::smoother::{forward_solution, smooth_with_progress, SolutionEpoch};
 use crate::zupt::ZuptDetector;
 use crate::ImuIncrement;
 use crate::InsError;
@@ -84,13 +86,34 @@ pub fn process(
     measurements: &[Measurement],
     options: &ProcessingOptions,
 ) -> Result<Processed, InsError> {
+    process_with_progress(
+        integration,
+        initial,
+        imu,
+        measurements,
+        options,
+        &mut ignore_progress,
+    )
+}
+
+/// [`process`], reporting to `progress` the tasks `"forward filter"` (seconds of data,
+/// [`run_forward_with_progress`]) and, with `options.smooth`, `"smoother"` (kept epochs,
+/// [`smooth_with_progress`]).
+pub fn process_with_progress(
+    integration: &IntegrationOptions,
+    initial: &InitialState,
+    imu: &[ImuIncrement],
+    measurements: &[Measurement],
+    options: &ProcessingOptions,
+    progress: &mut ProgressFn<'_>,
+) -> Result<Processed, InsError> {
     let filter_options = options.filter_options(integration);
     let filter_clock = Instant::now();
-    let pass = run_forward(&filter_options, initial, imu, measurements)?;
+    let pass = run_forward_with_progress(&filter_options, initial, imu, measurements, progress)?;
     let forward_seconds = filter_clock.elapsed().as_secs_f64();
     let smooth_clock = Instant::now();
     let solution = if options.smooth {
-        smooth(&pass)?
+        smooth_with_progress(&pass, progress)?
     } else {
         forward_solution(&pass)
     };

@@ -22,6 +22,7 @@ use crate::geodesy::Ellipsoid;
 use crate::integration::{correct_navigation, ForwardPass, KeptEpoch};
 use crate::kalman::rts_step;
 use crate::mechanization::NavState;
+use crate::progress::{ignore_progress, Progress, ProgressFn};
 use crate::time::GpsTime;
 
 /// Navigation error (9: δr NED m, δv NED m/s, φ NED rad) and its σ at one side of a kept epoch.
@@ -107,8 +108,29 @@ pub fn forward_solution(pass: &ForwardPass) -> Solution {
 
 /// The RTS-smoothed solution (see the module doc).
 pub fn smooth(pass: &ForwardPass) -> Result<Solution, InsError> {
+    smooth_with_progress(pass, &mut ignore_progress)
+}
+
+/// The number of kept epochs between two progress reports of the smoother.
+const PROGRESS_EPOCHS: usize = 256;
+
+/// [`smooth`], reporting the task `"smoother"` to `progress`: the kept epochs smoothed so
+/// far (backwards from the last), every [`PROGRESS_EPOCHS`] epochs and at the end.
+pub fn smooth_with_progress(
+    pass: &ForwardPass,
+    progress: &mut ProgressFn<'_>,
+) -> Result<Solution, InsError> {
     let kept = &pass.kept;
+    let mut report = |done: usize| {
+        progress(Progress {
+            task: "smoother",
+            done: done as f64,
+            total: kept.len().max(1) as f64,
+            unit: "epochs",
+        })
+    };
     let Some(last) = kept.last() else {
+        report(1);
         return Ok(Solution {
             corrections: Vec::new(),
             smoothed_sigma: Some(Vec::new()),
@@ -138,6 +160,10 @@ pub fn smooth(pass: &ForwardPass) -> Result<Solution, InsError> {
     corrections.push(c);
     sigmas.push(s);
     for k in (0..kept.len() - 1).rev() {
+        let smoothed = kept.len() - 1 - k;
+        if smoothed % PROGRESS_EPOCHS == 0 {
+            report(smoothed);
+        }
         let (cur, next) = (&kept[k], &kept[k + 1]);
         // The forward error after feedback is zero: d = δx^s_{k+1} + c_{k+1}, δx^s_k = G d.
         (x_s, p_s) = rts_step(
@@ -153,6 +179,7 @@ pub fn smooth(pass: &ForwardPass) -> Result<Solution, InsError> {
     }
     corrections.reverse();
     sigmas.reverse();
+    report(kept.len());
     Ok(Solution {
         corrections,
         smoothed_sigma: Some(sigmas),

@@ -13,6 +13,7 @@ use orient_ins::integration::{InitialState, IntegrationOptions, Measurement, Mea
 use orient_ins::processing::{
     body_kinematics, sensor_estimates, update_stats, Processed, SensorBlock,
 };
+use orient_ins::progress::{ignore_progress, ProgressFn, StepCounter};
 use orient_ins::smoother::SolutionEpoch;
 use orient_ins::{GpsTime, ImuIncrement, NavState, ARCSEC};
 use serde::Serialize;
@@ -71,8 +72,20 @@ fn resolve(config: &Path, path: &str) -> PathBuf {
 /// Reads the configuration, the IMU file (cut to the configuration's time window, at least two
 /// increments) and the GNSS file of a run. Errors name the file, line and field.
 pub fn read_input(paths: &InsPaths) -> Result<InsInput, IoError> {
+    read_input_with_progress(paths, &mut ignore_progress)
+}
+
+/// [`read_input`], reporting the task `"reading"` to `progress`: 0 to 3 files (configuration,
+/// IMU, GNSS) read.
+pub fn read_input_with_progress(
+    paths: &InsPaths,
+    progress: &mut ProgressFn<'_>,
+) -> Result<InsInput, IoError> {
+    let mut report = StepCounter::new("reading", 3, "files", progress);
     let clock = Instant::now();
+    report.step();
     let config = read_config(&paths.config)?;
+    report.step();
     let imu_path = paths
         .imu
         .clone()
@@ -95,7 +108,9 @@ pub fn read_input(paths: &InsPaths) -> Result<InsInput, IoError> {
         }
     };
     let all_imu = read_imu(&imu_path)?;
+    report.step();
     let gnss = read_gnss(&gnss_path)?;
+    report.step();
 
     // The processing window.
     let start = config.start_time_s;
@@ -155,6 +170,18 @@ pub fn write_solution(
     processed: &Processed,
     week: u32,
 ) -> Result<InsFiles, IoError> {
+    write_solution_with_progress(input, processed, week, &mut ignore_progress)
+}
+
+/// [`write_solution`], reporting the task `"writing"` to `progress`: 0 to 3 files written.
+pub fn write_solution_with_progress(
+    input: &InsInput,
+    processed: &Processed,
+    week: u32,
+    progress: &mut ProgressFn<'_>,
+) -> Result<InsFiles, IoError> {
+    let mut report = StepCounter::new("writing", 3, "files", progress);
+    report.step();
     let clock = Instant::now();
     let out = &input.out;
     std::fs::create_dir_all(out).map_err(|source| IoError::Write {
@@ -164,11 +191,14 @@ pub fn write_solution(
     let nav = out.join("navresult.nav");
     let states: Vec<NavState> = processed.epochs.iter().map(|e| e.state).collect();
     write_nav(&nav, week, &states)?;
+    report.step();
     let (sbet_records, smrmsg_records) = sbet_records(&processed.epochs, &input.imu, processed);
     let sbet = out.join("sbet.out");
     let smrmsg = out.join("smrmsg.out");
     write_sbet(&sbet, &sbet_records)?;
+    report.step();
     write_smrmsg(&smrmsg, &smrmsg_records)?;
+    report.step();
     Ok(InsFiles {
         nav,
         sbet,

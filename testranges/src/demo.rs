@@ -18,6 +18,7 @@ use orient_ba::models::network::Camera;
 use orient_ba::models::sensor_orientation::BoresightEstimate;
 use orient_ba::{BaError, Options, TerminationReason};
 use orient_calib::{CalibError, CheckPointSummary};
+use orient_ins::progress::{ignore_progress, ProgressFn, StepCounter};
 use orient_ins::ARCSEC;
 
 use crate::aims::{simulate, AimsMission, AimsSpec};
@@ -122,16 +123,29 @@ pub struct Demo {
 
 /// Runs the demo (see the module doc).
 pub fn run_demo(options: &DemoOptions) -> Result<Demo, DemoError> {
+    run_demo_with_progress(options, &mut ignore_progress)
+}
+
+/// [`run_demo`], reporting the task `"demo"` to `progress`: 0 to 6 stages done (calibration
+/// flight simulated, its ISO, survey block simulated, DG check points, ISO, classical AT).
+pub fn run_demo_with_progress(
+    options: &DemoOptions,
+    progress: &mut ProgressFn<'_>,
+) -> Result<Demo, DemoError> {
+    let mut stage = StepCounter::new("demo", 6, "stages", progress);
+    stage.step();
     let adjustment = |stage| move |source| DemoError::Adjustment { stage, source };
     let checks = |stage| move |source| DemoError::CheckPoints { stage, source };
     // 1. Calibration flight.
     let spec = AimsSpec::calibration_flight();
     let cal = simulate(&spec, options.calibration_seed);
+    stage.step();
     let setup = IsoSetup::default();
     let (mut net, book) = iso_network(&cal, &setup);
     let r = net
         .adjust(&options.solver)
         .map_err(adjustment("ISO of the calibration flight"))?;
+    stage.step();
     if !r.summary.termination.is_converged() {
         return Err(DemoError::NotConverged(r.summary.termination));
     }
@@ -153,6 +167,7 @@ pub fn run_demo(options: &DemoOptions) -> Result<Demo, DemoError> {
 
     // 2. Survey block: DG before / after, ISO, classical AT.
     let survey = simulate(&AimsSpec::default(), options.survey_seed);
+    stage.step();
     let (mut iso, survey_book) = iso_network(&survey, &setup);
     let nominal_camera = setup.initial_camera(&survey);
     let recalibrated_camera = Camera {
@@ -169,14 +184,17 @@ pub fn run_demo(options: &DemoOptions) -> Result<Demo, DemoError> {
     let dg_recalibrated =
         dg_check_points(&survey, &survey_book, &recalibrated_camera, &est.boresight)
             .map_err(checks("DG check points, recalibrated"))?;
+    stage.step();
     let ri = iso
         .adjust(&options.solver)
         .map_err(adjustment("ISO of the survey block"))?;
     let iso_cp = check_points(&iso, &survey_book).map_err(checks("ISO check points"))?;
+    stage.step();
     let (mut at, at_book) = classical_at_network(&survey, 8, &setup);
     at.adjust(&options.solver)
         .map_err(adjustment("classical AT of the survey block"))?;
     let at_cp = check_points(&at, &at_book).map_err(checks("AT check points"))?;
+    stage.step();
     Ok(Demo {
         flight,
         calibration,

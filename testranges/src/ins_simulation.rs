@@ -5,6 +5,7 @@
 
 use nalgebra::Vector3;
 use orient_ins::data_set::InsDataSet;
+use orient_ins::progress::{ignore_progress, ProgressFn, StepCounter};
 use orient_ins::sensors::{corrupt_imu, simulate_gnss, GnssSpec, ImuGrade};
 use orient_ins::trajectory::{simulate_consistent, Plan};
 use orient_ins::InsError;
@@ -68,6 +69,17 @@ pub struct SimulatedIns {
 
 /// Simulates the data set of `spec` on WGS84.
 pub fn simulate_ins(spec: &InsSimulationSpec) -> Result<SimulatedIns, InsError> {
+    simulate_ins_with_progress(spec, &mut ignore_progress)
+}
+
+/// [`simulate_ins`], reporting the task `"simulating"` to `progress`: 0 to 4 stages done
+/// (trajectory and exact increments, IMU errors, GNSS fixes, data set).
+pub fn simulate_ins_with_progress(
+    spec: &InsSimulationSpec,
+    progress: &mut ProgressFn<'_>,
+) -> Result<SimulatedIns, InsError> {
+    let mut report = StepCounter::new("simulating", 4, "stages", progress);
+    report.step();
     let e = Ellipsoid::WGS84;
     let plan = match spec.plan {
         PlanKind::Airborne => Plan::airborne_block(
@@ -80,7 +92,9 @@ pub fn simulate_ins(spec: &InsSimulationSpec) -> Result<SimulatedIns, InsError> 
         }
     };
     let sim = simulate_consistent(&e, &plan, spec.imu_rate_hz);
+    report.step();
     let (imu, _) = corrupt_imu(&sim.increments, &spec.grade, spec.seed);
+    report.step();
     let gnss_spec = GnssSpec {
         interval: 1.0,
         sigma_ned: GNSS_SIGMA_NED_M,
@@ -88,6 +102,7 @@ pub fn simulate_ins(spec: &InsSimulationSpec) -> Result<SimulatedIns, InsError> 
         outages: spec.gnss_outages.clone(),
     };
     let gnss = simulate_gnss(&e, &sim.states, &gnss_spec, spec.seed.wrapping_add(1));
+    report.step();
     let data = InsDataSet::from_truth(
         imu,
         gnss,
@@ -96,6 +111,7 @@ pub fn simulate_ins(spec: &InsSimulationSpec) -> Result<SimulatedIns, InsError> 
         &spec.grade,
         gnss_spec.lever_arm_in_body,
     )?;
+    report.step();
     Ok(SimulatedIns {
         data,
         duration_s: plan.duration(),

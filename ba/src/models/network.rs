@@ -28,8 +28,8 @@ use crate::error::BaError;
 use crate::manifold::{Euclidean, So3Quaternion, Subset};
 use crate::options::Options;
 use crate::problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock};
-use crate::solver::solve;
-use crate::summary::Summary;
+use crate::solver::solve_with_callback;
+use crate::summary::{IterationSummary, Summary};
 
 /// A camera: interior orientation, which parameters are estimated, and the sensor geometry.
 #[derive(Debug, Clone, PartialEq)]
@@ -554,6 +554,16 @@ impl Network {
     /// interior orientation are those of any minimal datum. Dense: meant for calibration-size
     /// networks (a few thousand unknowns).
     pub fn adjust_free_network(&mut self, options: &Options) -> Result<AdjustmentResult, BaError> {
+        self.adjust_free_network_with_callback(options, &mut |_| {})
+    }
+
+    /// [`Network::adjust_free_network`], calling `callback` after every solver iteration
+    /// ([`solve_with_callback`]; it only observes).
+    pub fn adjust_free_network_with_callback(
+        &mut self,
+        options: &Options,
+        callback: &mut (dyn FnMut(&IterationSummary) + Send),
+    ) -> Result<AdjustmentResult, BaError> {
         let approx: Vec<Point3<f64>> = self.points.iter().map(|p| p.position).collect();
         // The minimal datum holds its points at their approximations, and the rest of the
         // network must move to them: datum points with poor approximations (few rays) would
@@ -579,7 +589,7 @@ impl Network {
         let mut net = self.clone();
         net.set_minimal_datum(a, b, c)?;
         let (mut problem, blocks) = net.build()?;
-        let summary = solve(&mut problem, options)?;
+        let summary = solve_with_callback(&mut problem, options, callback)?;
         net.update_from(&problem, &blocks);
 
         // S-transformation onto the approximations.
@@ -657,8 +667,18 @@ impl Network {
 
     /// Adjusts the network in place and returns its statistics.
     pub fn adjust(&mut self, options: &Options) -> Result<AdjustmentResult, BaError> {
+        self.adjust_with_callback(options, &mut |_| {})
+    }
+
+    /// [`Network::adjust`], calling `callback` after every solver iteration
+    /// ([`solve_with_callback`]; it only observes).
+    pub fn adjust_with_callback(
+        &mut self,
+        options: &Options,
+        callback: &mut (dyn FnMut(&IterationSummary) + Send),
+    ) -> Result<AdjustmentResult, BaError> {
         let (mut problem, blocks) = self.build()?;
-        let summary = solve(&mut problem, options)?;
+        let summary = solve_with_callback(&mut problem, options, callback)?;
         self.update_from(&problem, &blocks);
         let q = covariance(&problem)?;
         Ok(self.statistics(&problem, &blocks, summary, &q))
