@@ -112,13 +112,11 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
     let path = &req.project;
     let loaded = load(req)?;
     let mut reporter = Reporter::new("adjust");
-    let adjusted = adjust_project_with_progress(
-        &loaded.project,
-        loaded.initial,
-        &req.options(),
-        &mut |it| reporter.iteration(it),
-    )
-    .with_context(|| path.display().to_string())?;
+    let adjusted =
+        adjust_project_with_progress(&loaded.project, loaded.initial, &req.options(), &mut |it| {
+            reporter.iteration(it)
+        })
+        .with_context(|| path.display().to_string())?;
     drop(reporter);
     let seconds = start.elapsed().as_secs_f64();
     let (net, result) = (&adjusted.network, &adjusted.result);

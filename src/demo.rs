@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 use orient_calib::CheckPointSummary;
-use orient_testranges::demo::{run_demo_with_progress, CalibrationRow, Demo, DemoOptions, SEED_TABLE9_RMS};
+use orient_testranges::demo::{
+    run_demo_with_progress, CalibrationRow, Demo, DemoOptions, SEED_TABLE9_RMS,
+};
 use serde_json::{json, Value};
 
 use crate::progress::Reporter;

@@ -77,7 +77,8 @@ fn auto_mode() -> Mode {
 }
 
 /// The progress of one command: call [`Reporter::task`] with the libraries' reports,
-/// [`Reporter::iteration`] with a solver's; dropping it clears a bar.
+/// [`Reporter::iteration`] with a solver's; dropping it clears a bar. Each task's time is a
+/// debug message when it ends (with progress off too).
 pub struct Reporter {
     command: &'static str,
     mode: Mode,
@@ -88,9 +89,10 @@ pub struct Reporter {
 struct Task {
     name: String,
     start: Instant,
-    /// Lines mode: the last line's time and 10 % mark.
+    /// Lines mode: the last line's time, 10 % mark and percentage (lines only go up).
     last_line: Instant,
     last_mark: u32,
+    last_percent: Option<u32>,
     bar: Option<ProgressBar>,
 }
 
@@ -106,9 +108,6 @@ impl Reporter {
 
     /// Shows one report of a library task.
     pub fn task(&mut self, p: Progress<'_>) {
-        if self.mode == Mode::Off {
-            return;
-        }
         let (mode, command) = (self.mode, self.command);
         let task = self.switch_to(p.task);
         let fraction = p.fraction();
@@ -116,15 +115,18 @@ impl Reporter {
         match mode {
             Mode::Lines => {
                 let mark = (fraction * 10.0).floor() as u32;
-                let due = now.duration_since(task.last_line) >= LINE_INTERVAL && fraction < 1.0;
-                if mark > task.last_mark || due {
+                let percent = (100.0 * fraction).round() as u32;
+                let due = now.duration_since(task.last_line) >= LINE_INTERVAL;
+                if (mark > task.last_mark || due) && task.last_percent.is_none_or(|l| percent > l)
+                {
                     task.last_mark = mark;
                     task.last_line = now;
+                    task.last_percent = Some(percent);
                     tracing::info!(
-                        "{}: {} {:>3.0} % ({:.0} of {:.0} {})",
+                        "{}: {} {:>3} % ({:.0} of {:.0} {})",
                         command,
                         p.task,
-                        100.0 * fraction,
+                        percent,
                         p.done,
                         p.total,
                         p.unit
@@ -151,9 +153,6 @@ impl Reporter {
 
     /// Shows one iteration of a solver (its number and cost: the total is not known).
     pub fn iteration(&mut self, it: &IterationSummary) {
-        if self.mode == Mode::Off {
-            return;
-        }
         let (mode, command) = (self.mode, self.command);
         let task = self.switch_to("adjustment");
         let now = Instant::now();
@@ -195,6 +194,7 @@ impl Reporter {
                 start: now,
                 last_line: now,
                 last_mark: 0,
+                last_percent: None,
                 bar: None,
             }
         })
@@ -204,7 +204,8 @@ impl Reporter {
         if let Some(task) = self.current.take() {
             if let Some(bar) = task.bar {
                 bar.finish_and_clear();
-                *BAR.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = None;
+                *BAR.lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = None;
             }
             tracing::debug!(
                 "{}: {} took {:.2} s",
@@ -234,7 +235,8 @@ fn show_bar(command: &'static str, message: &str, template: &str, start: Instant
         .with_message(message.to_string())
         .with_elapsed(start.elapsed());
     bar.enable_steady_tick(Duration::from_millis(200));
-    *BAR.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(bar.clone());
+    *BAR.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(bar.clone());
     bar
 }
 

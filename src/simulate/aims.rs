@@ -30,7 +30,8 @@
 
 use anyhow::{Context, Result};
 use nalgebra::UnitQuaternion;
-use orient_ins::{GpsTime, ARCSEC};
+use orient_ins::progress::StepCounter;
+use orient_ins::{GpsTime, Progress, ARCSEC};
 use orient_io::calibration_json::io_object;
 use orient_io::dbat_write::{
     write_dbat_project, DbatCamera, DbatFileNames, DbatImagePointRecord, DbatImageRecord,
@@ -38,7 +39,7 @@ use orient_io::dbat_write::{
 };
 use orient_io::dem::{write_esri_grid, EsriGrid};
 use orient_io::exposures_write::{write_eop_rph_csv, write_exposures, EopRphRow};
-use orient_io::ins_data_set::write_ins_data_set;
+use orient_io::ins_data_set::write_ins_data_set_with_progress;
 use orient_io::output_folder::OutputFolder;
 use orient_testranges::aims::{nominal_rot_body_from_cam, simulate, AimsMission, AimsSpec};
 use orient_testranges::aims_network::IsoSetup;
@@ -46,6 +47,8 @@ use orient_testranges::aims_user_data::{
     eop_rows, image_name, project_points, terrain_grid, DEM_CELL_M, MOUNTING,
 };
 use orient_testranges::ins_simulation::aims_ins_data_set;
+
+use crate::progress::Reporter;
 
 /// The DBAT project of the mission (see the module doc).
 fn project(m: &AimsMission, setup: &IsoSetup) -> Result<DbatProject> {
@@ -195,10 +198,16 @@ fn truth_json(m: &AimsMission, setup: &IsoSetup) -> serde_json::Value {
 pub fn run(folder: OutputFolder, seed: u64) -> Result<()> {
     let out = folder.path();
     let spec = AimsSpec::default();
+    let mut reporter = Reporter::new("simulate");
+    let mut progress = |p: Progress<'_>| reporter.task(p);
+    let mut stage = StepCounter::new("simulating the AIMS mission", 1, "stages", &mut progress);
+    stage.step();
     let m = simulate(&spec, seed);
+    stage.step();
     let setup = IsoSetup::default();
     let data = aims_ins_data_set(&m, &spec).context("the AIMS mission's INS data set")?;
-    write_ins_data_set(out, &data)?;
+    write_ins_data_set_with_progress(out, &data, &mut progress)?;
+    drop(reporter);
     let project = project(&m, &setup)?;
     let script = write_dbat_project(out, &project, &DbatFileNames::default())?;
     let eop = eop_rows(&m);
