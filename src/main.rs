@@ -38,7 +38,7 @@ mod simulate;
                   on a terminal, otherwise lines `COMMAND: TASK P % (DONE of TOTAL UNIT)` at \
                   every 10 % (a solver: `COMMAND: iteration K, cost C` every 2 s); \
                   ORIENT_PROGRESS=lines forces the lines, ORIENT_PROGRESS=off (or -q) turns \
-                  progress off (docs/outputs.md §Progress and messages)."
+                  progress off (docs/progress.md)."
 )]
 struct Cli {
     /// No progress and no messages on stderr, only errors (exit code and stdout unchanged).

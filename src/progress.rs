@@ -117,8 +117,7 @@ impl Reporter {
                 let mark = (fraction * 10.0).floor() as u32;
                 let percent = (100.0 * fraction).round() as u32;
                 let due = now.duration_since(task.last_line) >= LINE_INTERVAL;
-                if (mark > task.last_mark || due) && task.last_percent.is_none_or(|l| percent > l)
-                {
+                if (mark > task.last_mark || due) && task.last_percent.is_none_or(|l| percent > l) {
                     task.last_mark = mark;
                     task.last_line = now;
                     task.last_percent = Some(percent);

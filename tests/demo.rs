@@ -32,13 +32,18 @@ fn demo_bal_converges_to_the_noise_level() {
 fn demo_recalibrates_and_georeferences() {
     let out = Command::new(env!("CARGO_BIN_EXE_orient"))
         .args(["demo", "--json"])
+        .env_remove("ORIENT_PROGRESS")
         .output()
         .expect("run orient demo");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // Progress on stderr (not a terminal: one line per stage), the JSON alone on stdout.
+    for k in 1..=6 {
+        assert!(
+            stderr.contains(&format!("({k} of 6 stages)")),
+            "stage {k}: {stderr}"
+        );
+    }
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(common::undocumented_keys(&v, "demo"), Vec::<String>::new());
     assert_eq!(v["schema_version"], orient_io::JSON_SCHEMA_VERSION);

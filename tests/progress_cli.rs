@@ -160,8 +160,8 @@ fn adjust_json_parses_with_messages_on_stderr() {
     );
     let quiet = orient_env(
         &[
-            "adjust",
             "-q",
+            "adjust",
             xml.to_str().unwrap(),
             "--json",
             "--out",

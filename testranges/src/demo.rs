@@ -126,13 +126,13 @@ pub fn run_demo(options: &DemoOptions) -> Result<Demo, DemoError> {
     run_demo_with_progress(options, &mut ignore_progress)
 }
 
-/// [`run_demo`], reporting the task `"demo"` to `progress`: 0 to 6 stages done (calibration
+/// [`run_demo`], reporting the task `"running"` to `progress`: 0 to 6 stages done (calibration
 /// flight simulated, its ISO, survey block simulated, DG check points, ISO, classical AT).
 pub fn run_demo_with_progress(
     options: &DemoOptions,
     progress: &mut ProgressFn<'_>,
 ) -> Result<Demo, DemoError> {
-    let mut stage = StepCounter::new("demo", 6, "stages", progress);
+    let mut stage = StepCounter::new("running", 6, "stages", progress);
     stage.step();
     let adjustment = |stage| move |source| DemoError::Adjustment { stage, source };
     let checks = |stage| move |source| DemoError::CheckPoints { stage, source };
