@@ -5,9 +5,10 @@
 //!
 //! Progress (`ORIENT_PROGRESS`: `auto`, the default, `lines` or `off`; `-q` is `off`): on a
 //! terminal an indicatif bar, drawn once a task has run 1 s; otherwise (pipes, CI, `lines`)
-//! info lines `COMMAND: TASK  P % (DONE of TOTAL UNIT)` at every 10 % and at most every 2 s in
-//! between, and for a solver (no known total) `COMMAND: iteration K, cost C` at most every
-//! 2 s. stdout is never touched: it carries only results.
+//! info lines `COMMAND: TASK  P % (DONE of TOTAL UNIT)` at every 10 % mark and, between the
+//! marks, at most one every 2 s (the percentage only goes up), and for a solver (no known
+//! total) `COMMAND: iteration K, cost C` at most every 2 s. stdout is never touched: it
+//! carries only results.
 
 use std::io::{IsTerminal, Write};
 use std::sync::{Mutex, OnceLock};

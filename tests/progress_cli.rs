@@ -2,7 +2,7 @@
 //! 1-hour 200 Hz data set show progress lines with increasing percentages when stderr is not a
 //! terminal; `-q` leaves stderr empty and stdout unchanged; `--json` with progress on gives
 //! exactly one JSON document on stdout; `-v` adds the debug lines; `adjust --json --out`
-//! parses while its messages go to stderr.
+//! parses while its messages go to stderr (they stay with `ORIENT_PROGRESS=off`, not with `-q`).
 
 mod common;
 
@@ -146,7 +146,7 @@ fn adjust_json_parses_with_messages_on_stderr() {
             "--out",
             out_dir.to_str().unwrap(),
         ],
-        Some("lines"),
+        Some("off"),
     );
     let err = stderr(&run);
     assert!(run.status.success(), "{err}");
@@ -156,7 +156,7 @@ fn adjust_json_parses_with_messages_on_stderr() {
     assert!(
         err.lines()
             .any(|l| l == format!("wrote {}", wrote.display())),
-        "the files written are named on stderr: {err}"
+        "the files written are named on stderr, with progress off too: {err}"
     );
     let quiet = orient_env(
         &[
