@@ -12,7 +12,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use orient_calib::project::{
-    adjust_project, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
+    adjust_project_with_progress, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
 };
 use orient_ins::crs::Crs;
 use orient_io::adjustment_document::AdjustmentDocument;
@@ -22,6 +22,7 @@ use orient_io::user_crs::{self, UserCrs};
 
 use crate::gnss_ins_args::{CalibrationArgs, InsSourceArgs};
 use crate::output_args::OutputArgs;
+use crate::progress::Reporter;
 
 /// The options of `orient adjust` (see `orient adjust --help`).
 #[derive(Args, Debug)]
@@ -110,8 +111,13 @@ struct Loaded {
 pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
     let path = &req.project;
     let loaded = load(req)?;
-    let adjusted = adjust_project(&loaded.project, loaded.initial, &req.options())
+    let mut reporter = Reporter::new("adjust");
+    let adjusted =
+        adjust_project_with_progress(&loaded.project, loaded.initial, &req.options(), &mut |it| {
+            reporter.iteration(it)
+        })
         .with_context(|| path.display().to_string())?;
+    drop(reporter);
     let seconds = start.elapsed().as_secs_f64();
     let (net, result) = (&adjusted.network, &adjusted.result);
     let points_in_crs = loaded.crs.as_ref().map(|u| u.document(&adjusted.points));
