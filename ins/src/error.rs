@@ -110,6 +110,10 @@ pub enum IntegrationError {
     InitialTime { state: GpsTime, imu: GpsTime },
     #[error("non-finite value in {0}")]
     NotFinite(NotFiniteValue),
+    /// [`crate::smoother::smooth`] on a pass run without
+    /// [`IntegrationOptions::keep_for_smoother`](crate::integration::IntegrationOptions).
+    #[error("the forward pass kept no transitions for the smoother (keep_for_smoother was off)")]
+    NotKeptForSmoother,
     /// A Kalman step of the filter failed.
     #[error("filter: {0}")]
     Kalman(#[from] KalmanError),

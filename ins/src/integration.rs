@@ -8,11 +8,13 @@
 //! sums, not the 21×21 covariance. A measurement between two IMU samples splits the increment
 //! in proportion to time, so the update happens at the measurement's own epoch.
 //!
-//! For the smoother the pass keeps, at every update and at least every
-//! [`IntegrationOptions::smoother_interval`] seconds, the predicted and updated covariance, the
-//! transition since the previous kept epoch, and the correction fed back (see
-//! [`crate::smoother`]). Memory: one [`NavState`] (88 bytes) per IMU epoch plus
-//! `3·n²·8` bytes per kept epoch (10.6 kB for n = 21).
+//! The pass keeps, at every update and at least every [`IntegrationOptions::smoother_interval`]
+//! seconds, the predicted and updated covariance (the σ of the forward solution at that epoch)
+//! and the correction fed back; for the smoother ([`IntegrationOptions::keep_for_smoother`]) the
+//! full `n × n` covariances and the transition since the previous kept epoch (see
+//! [`crate::smoother`]), otherwise only their 9 × 9 navigation block. Memory: one [`NavState`]
+//! (88 bytes) per IMU epoch plus `3·n²·8` bytes per kept epoch (10.6 kB for n = 21; 1.3 kB
+//! without the smoother).
 
 pub use crate::error::{IntegrationError, NotFiniteValue};
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
@@ -87,11 +89,13 @@ pub struct IntegrationOptions {
     pub lever_arm_sigma: f64,
     /// Longest covariance propagation step (s).
     pub propagation_interval: f64,
-    /// Longest interval between epochs kept for the smoother (s).
+    /// Longest interval between kept epochs (s): the σ of the forward solution is interpolated
+    /// linearly between them, the smoother's correction likewise.
     pub smoother_interval: f64,
     /// Gate on `νᵀS⁻¹ν`: the 0.999 χ² quantile when true, no gate when false.
     pub chi2_gate: bool,
-    /// Keep the epochs the smoother needs.
+    /// Keep what the smoother needs at each kept epoch (full covariances and transitions);
+    /// false keeps only the navigation block of the covariances (the forward σ).
     pub keep_for_smoother: bool,
     /// Initial σ of the sensor-error states when they differ from the noise model's
     /// stationary σ (KF-GINS `initbgstd` …).
@@ -221,17 +225,18 @@ pub fn ned_difference(ellipsoid: &Ellipsoid, a: &Geodetic, b: &Geodetic) -> Vect
     ellipsoid.ned_velocity(b, &d)
 }
 
-/// One epoch kept for the smoother.
+/// One kept epoch: the forward σ there and what the smoother needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeptEpoch {
     pub time: GpsTime,
     /// Index of the epoch's (corrected) state in [`ForwardPass::states`].
     pub state_index: usize,
-    /// `P⁻`: before the updates of this epoch.
+    /// `P⁻`: before the updates of this epoch (`n × n` when kept for the smoother, else its
+    /// 9 × 9 navigation block).
     pub predicted: DMatrix<f64>,
-    /// `P⁺`: after them.
+    /// `P⁺`: after them (the same size as `predicted`).
     pub updated: DMatrix<f64>,
-    /// `Φ` from the previous kept epoch.
+    /// `Φ` from the previous kept epoch (`n × n`; 0 × 0 when not kept for the smoother).
     pub transition: DMatrix<f64>,
     /// The error estimate fed back at this epoch (`None`: no update).
     pub correction: Option<DVector<f64>>,
@@ -381,9 +386,13 @@ impl<'a> Filter<'a> {
                 kept: vec![KeptEpoch {
                     time: init.state.time,
                     state_index: 0,
-                    predicted: p0.clone(),
-                    updated: p0.clone(),
-                    transition: DMatrix::identity(n, n),
+                    predicted: kept_block(opts, &p0),
+                    updated: kept_block(opts, &p0),
+                    transition: if opts.keep_for_smoother {
+                        DMatrix::identity(n, n)
+                    } else {
+                        DMatrix::zeros(0, 0)
+                    },
                     correction: None,
                 }],
                 updates: Vec::new(),
@@ -589,20 +598,32 @@ impl<'a> Filter<'a> {
     }
 
     fn keep(&mut self, predicted: DMatrix<f64>, correction: Option<DVector<f64>>) {
-        if !self.opts.keep_for_smoother {
-            return;
-        }
         let n = self.layout.dim;
+        let (predicted, transition) = if self.opts.keep_for_smoother {
+            let phi = std::mem::replace(&mut self.phi_since_kept, Transition::identity(n));
+            (predicted, phi.to_dense())
+        } else {
+            (kept_block(self.opts, &predicted), DMatrix::zeros(0, 0))
+        };
         self.pass.kept.push(KeptEpoch {
             time: self.state.time,
             state_index: self.pass.states.len() - 1,
             predicted,
-            updated: self.kf.p.clone(),
-            transition: std::mem::replace(&mut self.phi_since_kept, Transition::identity(n))
-                .to_dense(),
+            updated: kept_block(self.opts, &self.kf.p),
+            transition,
             correction,
         });
         self.last_kept_time = self.state.time;
+    }
+}
+
+/// The covariance a kept epoch stores: all of `p` for the smoother, else its navigation block
+/// (δr, δv, φ: the first 9 rows and columns).
+fn kept_block(opts: &IntegrationOptions, p: &DMatrix<f64>) -> DMatrix<f64> {
+    if opts.keep_for_smoother {
+        p.clone()
+    } else {
+        p.view((0, 0), (9, 9)).into_owned()
     }
 }
 
@@ -757,9 +778,7 @@ pub fn run_forward(
                 }
             }
             filter.propagate();
-            if opts.keep_for_smoother
-                && t - filter.last_kept_time >= opts.smoother_interval - EPOCH_TOLERANCE
-            {
+            if t - filter.last_kept_time >= opts.smoother_interval - EPOCH_TOLERANCE {
                 let p = filter.kf.p.clone();
                 filter.pass.states.push(filter.state);
                 filter.keep(p, None);

@@ -17,7 +17,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::InsError;
+use crate::error::{InsError, IntegrationError};
 use crate::geodesy::Ellipsoid;
 use crate::integration::{correct_navigation, ForwardPass, KeptEpoch};
 use crate::kalman::rts_step;
@@ -115,6 +115,12 @@ pub fn smooth(pass: &ForwardPass) -> Result<Solution, InsError> {
         });
     };
     let n = pass.layout.dim;
+    if kept
+        .iter()
+        .any(|k| k.updated.nrows() != n || k.predicted.nrows() != n || k.transition.nrows() != n)
+    {
+        return Err(IntegrationError::NotKeptForSmoother.into());
+    }
     let mut corrections = Vec::with_capacity(kept.len());
     let mut sigmas = Vec::with_capacity(kept.len());
     let mut x_s = DVector::zeros(n);
