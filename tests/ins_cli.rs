@@ -257,3 +257,99 @@ fn automatic_zupt_holds_a_stopped_van_through_an_outage() {
     assert!(n_with >= 150, "{n_with} ZUPTs");
     assert!(with < 0.01 && with * 10.0 < without, "{with} vs {without}");
 }
+
+/// `simulate --plan land` for 2 min with `grade` (and GNSS outages `START:END`) into `dir`.
+fn simulate_land(dir: &Path, grade: &str, outages: &[&str]) {
+    let mut args = vec![
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plan",
+        "land",
+        "--grade",
+        grade,
+        "--minutes",
+        "2",
+        "--seed",
+        "3",
+    ];
+    for o in outages {
+        args.extend(["--gnss-outage", o]);
+    }
+    ok(&orient(&args));
+}
+
+/// Issue 15 item 4: without `--smooth` the SMRMSG file and the JSON `last_epoch` carry the
+/// forward filter's σ — growing through a 30 s GNSS outage, not the initial σ repeated.
+#[test]
+fn forward_run_writes_the_filters_sigma() {
+    let dir = common::scratch_dir("ins-cli-forward-sigma");
+    simulate_land(&dir, "tactical", &["60:90"]);
+    let out_dir = dir.join("out");
+    let stdout = ok(&orient(&[
+        "ins",
+        "--config",
+        dir.join("config.yaml").to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--json",
+    ]));
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    let rms = orient_io::sbet::read_smrmsg(&out_dir.join("smrmsg.out")).unwrap();
+    let horizontal = |t: f64| {
+        let r = rms.iter().rev().find(|r| r.time.seconds() <= t).unwrap();
+        r.sigma_pos_ned_m[0].hypot(r.sigma_pos_ned_m[1])
+    };
+    let (first, before, end) = (horizontal(0.01), horizontal(59.9), horizontal(89.9));
+    println!("SMRMSG horizontal σ: first {first:.4} m, before the outage {before:.4} m, at its end {end:.4} m");
+    assert!(end > 3.0 * before, "{before} → {end}");
+    let last = summary["last_epoch"]["sigma_pos_ned_m"][0]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (last - 0.05).abs() > 0.01,
+        "last σ N {last} m: the initial 0.05 m"
+    );
+}
+
+/// Issue 15 item 2: scale factors with zero σ (`gsstd`/`asstd` 0, no `initsgstd`/`initsastd`)
+/// are fixed states: `--smooth` runs (it failed with "innovation covariance is singular") and
+/// reports them with σ 0.
+#[test]
+fn zero_sigma_scale_factors_smooth() {
+    let dir = common::scratch_dir("ins-cli-zero-sigma");
+    simulate_land(&dir, "mems", &[]);
+    let config = dir.join("config.yaml");
+    let text: String = std::fs::read_to_string(&config)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("initsgstd") && !l.starts_with("initsastd"))
+        .map(|l| match l.trim_start() {
+            s if s.starts_with("gsstd:") => "  gsstd: [0, 0, 0]\n".to_string(),
+            s if s.starts_with("asstd:") => "  asstd: [0, 0, 0]\n".to_string(),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&config, text).unwrap();
+    let stdout = ok(&orient(&[
+        "ins",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+        "--states",
+        "kf-gins",
+        "--smooth",
+        "--json",
+    ]));
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!(summary["smoothed"], true);
+    for block in ["gyro_scale", "accel_scale"] {
+        let s = &summary["sensors"][block];
+        assert_eq!(s["sigma"], serde_json::json!([0.0, 0.0, 0.0]), "{summary}");
+        assert_eq!(s["value"], serde_json::json!([0.0, 0.0, 0.0]), "{summary}");
+    }
+    let (h, v, _, n) = compare(&dir.join("out/navresult.nav"), &dir.join("truth.nav"));
+    println!("zero-σ scale factors, smoothed vs truth over {n} epochs: horizontal RMS {h:.4} m, vertical {v:.4} m");
+    assert!(h.is_finite() && h < 0.1 && v < 0.1, "{h} {v}");
+}

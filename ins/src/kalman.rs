@@ -123,6 +123,11 @@ pub struct ForwardEpoch {
 /// returns `(G d, P_k⁺ + G (P_{k+1}^s − P_{k+1}⁻) Gᵀ)` for `d = x_{k+1}^s − x_{k+1}⁻`. The one
 /// implementation of the recursion, for [`rts_smooth`] and the closed-loop
 /// [`crate::smoother`].
+///
+/// A state with zero variance in `P⁻` (zero initial σ and no process noise, e.g. KF-GINS
+/// `gsstd: 0`) is fixed: its row and column of `P⁻` are zero, no update moves it, and `G` is
+/// solved on the other states only (`G[:, fixed] = 0`, the pseudo-inverse of `P⁻`), so it never
+/// makes the step singular.
 pub fn rts_step(
     updated_p: &DMatrix<f64>,
     next_predicted_p: &DMatrix<f64>,
@@ -130,12 +135,19 @@ pub fn rts_step(
     next_difference: &DVector<f64>,
     next_smoothed_p: &DMatrix<f64>,
 ) -> Result<(DVector<f64>, DMatrix<f64>), InsError> {
-    // P⁻ Gᵀ = Φ P⁺ (P⁻, P⁺ symmetric).
+    let n = next_predicted_p.nrows();
+    let free: Vec<usize> = (0..n).filter(|&i| next_predicted_p[(i, i)] > 0.0).collect();
+    // P⁻ Gᵀ = Φ P⁺ (P⁻, P⁺ symmetric), on the rows and columns of the free states.
     let chol = next_predicted_p
-        .clone()
+        .select_rows(&free)
+        .select_columns(&free)
         .cholesky()
         .ok_or(KalmanError::SingularInnovation)?;
-    let gain = chol.solve(&(next_transition * updated_p)).transpose();
+    let free_gain_t = chol.solve(&(next_transition * updated_p).select_rows(&free));
+    let mut gain = DMatrix::zeros(n, n);
+    for (row, &i) in free.iter().enumerate() {
+        gain.column_mut(i).tr_copy_from(&free_gain_t.row(row));
+    }
     let mut p = updated_p + &gain * (next_smoothed_p - next_predicted_p) * gain.transpose();
     p = (&p + p.transpose()) * 0.5;
     Ok((&gain * next_difference, p))
@@ -305,5 +317,54 @@ mod tests {
             smoothed[0].p[(0, 0)] < forward[0].updated.p[(0, 0)] * 0.2,
             "the smoother helps"
         );
+    }
+
+    /// A third state with zero σ and no process noise (a fixed state): smoothing runs and gives
+    /// the smoothed covariance of the two-state track exactly, with the fixed state's row and
+    /// column zero.
+    #[test]
+    fn a_zero_sigma_state_is_fixed_in_the_smoother() {
+        let track = |n: usize| {
+            let mut phi = DMatrix::identity(n, n);
+            phi[(0, 1)] = 1.0;
+            if n == 3 {
+                phi[(0, 2)] = 0.5;
+            }
+            let mut h = DMatrix::zeros(1, n);
+            h[(0, 0)] = 1.0;
+            let r = DMatrix::from_element(1, 1, 0.01);
+            let mut p0 = DMatrix::identity(n, n) * 1e4;
+            if n == 3 {
+                p0[(2, 2)] = 0.0;
+            }
+            let mut kf = KalmanFilter::new(DVector::zeros(n), p0).unwrap();
+            let mut forward = Vec::new();
+            for k in 0..10 {
+                if k > 0 {
+                    kf.predict(&phi, &DMatrix::zeros(n, n)).unwrap();
+                }
+                let predicted = kf.clone();
+                let z = DVector::from_element(1, 1.0 + 0.3 * k as f64 + 0.02 * (k % 3) as f64);
+                kf.update(&z, &h, &r, f64::INFINITY).unwrap();
+                forward.push(ForwardEpoch {
+                    predicted,
+                    updated: kf.clone(),
+                    transition: phi.clone(),
+                });
+            }
+            rts_smooth(&forward).unwrap()
+        };
+        let (two, three) = (track(2), track(3));
+        for (a, b) in two.iter().zip(&three) {
+            assert!((a.p.view((0, 0), (2, 2)) - b.p.view((0, 0), (2, 2))).amax() < 1e-12);
+            assert!((a.x.rows(0, 2) - b.x.rows(0, 2)).amax() < 1e-12);
+            assert_eq!(b.x[2], 0.0);
+            assert!(b
+                .p
+                .row(2)
+                .iter()
+                .chain(b.p.column(2).iter())
+                .all(|v| *v == 0.0));
+        }
     }
 }
