@@ -29,13 +29,13 @@
 //!   `key: [a, b, c]` (also spread over several lines), block sequences (`key:` followed by
 //!   `- a` lines), one level of nested `key:` blocks, `#` comments, quoted strings — and
 //!   reports anything else (anchors, flow maps, deeper nesting, tabs in indentation, duplicate
-//!   keys) as an error with its line, so every error names file, line and field. Unknown keys are **kept** in
-//!   [`KfGinsConfig::unknown_keys`] with their line and raw text. Values are checked:
+//!   keys) as an error with its line, so every error names file, line and field. A key that is
+//!   not one of KF-GINS's ([`CONFIG_KEYS`], [`IMU_NOISE_KEYS`]) is an error naming its line and
+//!   the nearest known key (`did you mean `initbgstd`?`), never silently ignored. Values are checked:
 //!   `imudatalen` ≥ 7, `imudatarate` > 0, `imunoise.corrtime` > 0, every standard deviation
 //!   and noise value ≥ 0, `endtime` either `-1` or > `starttime`, `initpos` latitude in
 //!   [−90°, 90°].
-//! * [`write_config`] writes a [`KfGinsConfig`] that [`read_config`] reads back equal (apart
-//!   from `unknown_keys`, which are not written).
+//! * [`write_config`] writes a [`KfGinsConfig`] that [`read_config`] reads back equal.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -445,15 +445,88 @@ pub struct KfGinsImuNoise {
     pub corr_time_h: f64,
 }
 
-/// A key the reader does not know, kept with its line and raw value text.
-#[derive(Debug, Clone, PartialEq)]
-pub struct UnknownKey {
-    /// Key path, e.g. `gnssoutage` or `imunoise.extra`.
-    pub key: String,
-    /// 1-based line of the key.
-    pub line: usize,
-    /// The value as written (comment removed); empty for a block key.
-    pub raw: String,
+/// The top-level keys of a KF-GINS configuration: every key KF-GINS's `kf_gins.cpp` reads
+/// (all of them are read into [`KfGinsConfig`]). Any other key is an error.
+pub const CONFIG_KEYS: &[&str] = &[
+    "imupath",
+    "gnsspath",
+    "outputpath",
+    "imudatalen",
+    "imudatarate",
+    "starttime",
+    "endtime",
+    "initpos",
+    "initvel",
+    "initatt",
+    "initgyrbias",
+    "initaccbias",
+    "initgyrscale",
+    "initaccscale",
+    "initposstd",
+    "initvelstd",
+    "initattstd",
+    "initbgstd",
+    "initbastd",
+    "initsgstd",
+    "initsastd",
+    "imunoise",
+    "antlever",
+];
+
+/// The keys of the `imunoise:` block.
+pub const IMU_NOISE_KEYS: &[&str] = &["arw", "vrw", "gbstd", "abstd", "gsstd", "asstd", "corrtime"];
+
+/// Levenshtein distance (insertions, deletions, substitutions of characters).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let next = (row[j + 1] + 1)
+                .min(row[j] + 1)
+                .min(diagonal + usize::from(ca != *cb));
+            diagonal = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
+}
+
+/// The error for the first key of `entries` (under `prefix`) that is not in `known`: its line,
+/// its path and the nearest known key when that is at most a third of the key's length (at
+/// least 2) edits away.
+fn check_keys(file: &str, prefix: &str, entries: &[Entry], known: &[&str]) -> Result<(), IoError> {
+    let Some(e) = entries.iter().find(|e| !known.contains(&e.key.as_str())) else {
+        return Ok(());
+    };
+    let path = |k: &str| {
+        if prefix.is_empty() {
+            k.to_owned()
+        } else {
+            format!("{prefix}.{k}")
+        }
+    };
+    let key = e.key.to_lowercase();
+    let nearest = known
+        .iter()
+        .map(|k| (edit_distance(&key, k), *k))
+        .min()
+        .filter(|(d, _)| *d <= (key.chars().count() / 3).max(2));
+    let message = match nearest {
+        Some((_, k)) => format!("unknown key (did you mean `{}`?)", path(k)),
+        None => format!(
+            "unknown key (the keys {} are: {})",
+            if prefix.is_empty() {
+                "of a KF-GINS configuration".to_owned()
+            } else {
+                format!("of `{prefix}:`")
+            },
+            known.join(", ")
+        ),
+    };
+    Err(parse_error(file, e.line, path(&e.key), message))
 }
 
 /// A KF-GINS YAML configuration read as is (units as in the file, named in the field names;
@@ -508,8 +581,6 @@ pub struct KfGinsConfig {
     pub imu_noise: KfGinsImuNoise,
     /// `antlever`: GNSS antenna lever arm, forward, right, down in the IMU frame (m).
     pub antenna_lever_arm_in_body_m: [f64; 3],
-    /// Keys not listed above, in file order.
-    pub unknown_keys: Vec<UnknownKey>,
 }
 
 #[derive(Debug)]
@@ -523,7 +594,6 @@ enum Value {
 struct Entry {
     key: String,
     line: usize,
-    raw: String,
     value: Value,
 }
 
@@ -706,12 +776,7 @@ fn parse_yaml(text: &str, file: &str) -> Result<Vec<Entry>, IoError> {
         } else {
             parse_value(file, line, &path, &value_text)?
         };
-        let entry = Entry {
-            key,
-            line,
-            raw: value_text,
-            value,
-        };
+        let entry = Entry { key, line, value };
         let siblings: &mut Vec<Entry> = if nested {
             match top.last_mut().map(|p| &mut p.value) {
                 Some(Value::Map(children)) => children,
@@ -785,12 +850,11 @@ fn entry_key(top: &[Entry], nested: bool) -> String {
     }
 }
 
-/// Typed access to the entries of one YAML mapping, remembering which keys were used.
+/// Typed access to the entries of one YAML mapping.
 struct Fields<'a> {
     file: &'a str,
     prefix: &'a str,
     entries: &'a [Entry],
-    used: Vec<bool>,
     /// Line reported for a missing key.
     missing_line: usize,
 }
@@ -801,7 +865,6 @@ impl<'a> Fields<'a> {
             file,
             prefix,
             entries,
-            used: vec![false; entries.len()],
             missing_line,
         }
     }
@@ -815,9 +878,7 @@ impl<'a> Fields<'a> {
     }
 
     fn get(&mut self, key: &str) -> Option<&'a Entry> {
-        let i = self.entries.iter().position(|e| e.key == key)?;
-        self.used[i] = true;
-        Some(&self.entries[i])
+        self.entries.iter().find(|e| e.key == key)
     }
 
     fn require(&mut self, key: &str) -> Result<&'a Entry, IoError> {
@@ -939,18 +1000,6 @@ impl<'a> Fields<'a> {
             None => Ok(None),
         }
     }
-
-    fn unknown(&self, out: &mut Vec<UnknownKey>) {
-        for (e, used) in self.entries.iter().zip(&self.used) {
-            if !used {
-                out.push(UnknownKey {
-                    key: self.path(&e.key),
-                    line: e.line,
-                    raw: e.raw.clone(),
-                });
-            }
-        }
-    }
 }
 
 /// Reads a KF-GINS YAML configuration (see the module documentation).
@@ -962,6 +1011,10 @@ pub fn read_config(path: &Path) -> Result<KfGinsConfig, IoError> {
 /// is reported at the last line of the file (or of its block).
 pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
     let top = parse_yaml(text, file)?;
+    check_keys(file, "", &top, CONFIG_KEYS)?;
+    if let Some(Value::Map(noise)) = top.iter().find(|e| e.key == "imunoise").map(|e| &e.value) {
+        check_keys(file, "imunoise", noise, IMU_NOISE_KEYS)?;
+    }
     let last_line = numbered_lines(text).count().max(1);
     let mut f = Fields::new(file, "", &top, last_line);
 
@@ -1021,7 +1074,7 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
         }
         None => None,
     };
-    let mut config = KfGinsConfig {
+    let config = KfGinsConfig {
         imu_path: f.string("imupath")?,
         gnss_path: f.string("gnsspath")?,
         output_path: f.opt_string("outputpath")?,
@@ -1045,7 +1098,6 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
         init_accel_scale_std_ppm: f.opt_std_vec3("initsastd")?,
         imu_noise,
         antenna_lever_arm_in_body_m: f.vec3("antlever")?,
-        unknown_keys: Vec::new(),
     };
     if let Some(e) = f.get("initpos") {
         if !(-90.0..=90.0).contains(&config.init_lat_lon_deg_height_m[0]) {
@@ -1057,9 +1109,6 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
             ));
         }
     }
-    f.unknown(&mut config.unknown_keys);
-    n.unknown(&mut config.unknown_keys);
-    config.unknown_keys.sort_by_key(|k| k.line);
     Ok(config)
 }
 
@@ -1082,8 +1131,7 @@ fn yaml_vec3(v: &[f64; 3]) -> String {
 
 /// Writes `config` as a KF-GINS YAML file (atomically) with the keys KF-GINS uses; numbers in
 /// shortest round-trip form, `endtime: -1` for `None`, optional keys (`outputpath`,
-/// `initbgstd`, `initbastd`, `initsgstd`, `initsastd`) only when set; `unknown_keys` are not
-/// written. The text is parsed back before writing: anything [`parse_config`] would reject or
+/// `initbgstd`, `initbastd`, `initsgstd`, `initsastd`) only when set. The text is parsed back before writing: anything [`parse_config`] would reject or
 /// read differently (a non-finite number, a negative standard deviation, `end_time_s ==
 /// Some(-1.0)`, a path with a control character or with both quote characters) is refused as
 /// [`IoError::Invalid`] naming the key, and nothing is written.
@@ -1171,9 +1219,7 @@ pub fn write_config(path: &Path, config: &KfGinsConfig) -> Result<(), IoError> {
         IoError::Parse { field, message, .. } => invalid(&field, message),
         other => other,
     })?;
-    let mut expected = config.clone();
-    expected.unknown_keys.clear();
-    if back != expected {
+    if back != *config {
         return Err(invalid(
             "config",
             "the written text would not read back equal".to_owned(),
@@ -1391,9 +1437,9 @@ imunoise:
   gsstd: [300.0, 300.0, 300.0]
   asstd: [300.0, 300.0, 300.0]
   corrtime: 4.0
-  extra: yes
+  # end of the noise block
 antlever:  [ 0.136, -0.301, -0.184 ]
-gnssoutage: true
+# last line
 "#;
 
     /// Block sequences (top level and nested, with comments between items) and `[` lists
@@ -1423,18 +1469,12 @@ gnssoutage: true
                 1,
             );
         assert_ne!(spread, CONFIG);
-        let mut spread = parse_config(&spread, "k.yaml").unwrap();
-        // The unknown keys keep their (shifted) lines; everything else is equal.
-        let keys = |c: &KfGinsConfig| -> Vec<String> {
-            c.unknown_keys.iter().map(|k| k.key.clone()).collect()
-        };
-        assert_eq!(keys(&spread), keys(&flow));
-        spread.unknown_keys.clone_from(&flow.unknown_keys);
+        let spread = parse_config(&spread, "k.yaml").unwrap();
         assert_eq!(spread, flow);
     }
 
     #[test]
-    fn config_reads_with_defaults_and_unknown_keys() {
+    fn config_reads_with_defaults() {
         let c = parse_config(CONFIG, "k.yaml").unwrap();
         assert_eq!(c.imu_path, "./dataset/Leador-A15.txt");
         assert_eq!(c.gnss_path, "./dataset/GNSS #1.txt");
@@ -1453,21 +1493,57 @@ gnssoutage: true
         assert_eq!(c.imu_noise.corr_time_h, 4.0);
         assert_eq!(c.imu_noise.accel_bias_std_mgal, [15.0; 3]);
         assert_eq!(c.antenna_lever_arm_in_body_m, [0.136, -0.301, -0.184]);
-        let unknown: Vec<_> = c
-            .unknown_keys
-            .iter()
-            .map(|k| (k.key.as_str(), k.line, k.raw.as_str()))
-            .collect();
-        assert_eq!(
-            unknown,
-            [("imunoise.extra", 22, "yes"), ("gnssoutage", 24, "true")]
-        );
         let c = parse_config(
             &CONFIG.replace("endtime: -1", "endtime: 457000.5"),
             "k.yaml",
         )
         .unwrap();
         assert_eq!(c.end_time_s, Some(GpsTime(457000.5)));
+    }
+
+    /// Issue 15 item 5: a key that is not KF-GINS's is an error naming file, line and the
+    /// nearest known key (top level and in `imunoise:`); a key far from every known one lists
+    /// them. The configurations shipped in the shared data and written by `write_config` read.
+    #[test]
+    fn unknown_keys_are_errors_with_the_nearest_known_key() {
+        let cases = [
+            (
+                "initbgstd: [ 1, 1, 1 ]",
+                "initbgstdd: [ 1, 1, 1 ]",
+                "k.yaml:13: field `initbgstdd`: unknown key (did you mean `initbgstd`?)",
+            ),
+            (
+                "  gbstd: [0.027, 0.027, 0.027]",
+                "  gbstdd: [0.027, 0.027, 0.027]",
+                "k.yaml:17: field `imunoise.gbstdd`: unknown key (did you mean `imunoise.gbstd`?)",
+            ),
+            (
+                "initposstd: [ 0.005, 0.004, 0.008 ]",
+                "initpostd: [ 0.005, 0.004, 0.008 ]",
+                "k.yaml:10: field `initpostd`: unknown key (did you mean `initposstd`?)",
+            ),
+            (
+                "# last line",
+                "gnssoutage: true",
+                "k.yaml:24: field `gnssoutage`: unknown key (the keys of a KF-GINS configuration are: imupath, gnsspath,",
+            ),
+            (
+                "  # end of the noise block",
+                "  extra: yes",
+                "k.yaml:22: field `imunoise.extra`: unknown key (the keys of `imunoise:` are: arw, vrw,",
+            ),
+        ];
+        for (from, to, expected) in cases {
+            assert!(CONFIG.contains(from), "{from}");
+            let e = parse_config(&CONFIG.replacen(from, to, 1), "k.yaml").unwrap_err();
+            assert!(
+                e.to_string().starts_with(expected),
+                "{e}\n  expected: {expected}"
+            );
+        }
+        assert_eq!(edit_distance("initbgstdd", "initbgstd"), 1);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "abc"), 3);
     }
 
     #[test]
@@ -1496,15 +1572,15 @@ gnssoutage: true
             (
                 "  corrtime: 4.0\n",
                 "",
-                "k.yaml:21: field `imunoise.corrtime`: missing required key",
+                "k.yaml:20: field `imunoise.corrtime`: missing required key",
             ),
             (
-                "gnssoutage: true",
+                "# last line",
                 "gnssoutage: true\n  - 1",
                 "k.yaml:25: field `- 1`: a `- item` line must follow a `key:`",
             ),
             (
-                "gnssoutage: true",
+                "# last line",
                 "gnssoutage: &flag true",
                 "k.yaml:24: field `gnssoutage`: unsupported YAML construct `&flag true`",
             ),
@@ -1514,7 +1590,7 @@ gnssoutage: true
                 "k.yaml:21: field `imunoise.corrtime`: nesting deeper than one level",
             ),
             (
-                "gnssoutage: true",
+                "# last line",
                 "starttime: 1",
                 "k.yaml:24: field `starttime`: duplicate key (first on line 5)",
             ),
@@ -1544,7 +1620,11 @@ gnssoutage: true
                 .starts_with("k.yaml:15: field `arw`: indented key without a parent"),
             "{e}"
         );
-        let e = parse_config(&CONFIG.replace("  extra: yes", "  extra:"), "k.yaml").unwrap_err();
+        let e = parse_config(
+            &CONFIG.replace("  # end of the noise block", "  extra:"),
+            "k.yaml",
+        )
+        .unwrap_err();
         assert!(
             e.to_string()
                 .starts_with("k.yaml:22: field `imunoise.extra`: nesting deeper"),
@@ -1608,7 +1688,6 @@ gnssoutage: true
         assert_eq!(c.imu_noise.gyro_scale_std_ppm, [300.0; 3]);
         assert_eq!(c.imu_noise.corr_time_h, 4.0);
         assert_eq!(c.antenna_lever_arm_in_body_m, [0.136, -0.301, -0.184]);
-        assert!(c.unknown_keys.is_empty(), "{:?}", c.unknown_keys);
     }
 
     #[test]
@@ -2041,17 +2120,14 @@ gnssoutage: true
         let path = dir.join("written.yaml");
         write_config(&path, c).unwrap();
         let back = read_config(&path).unwrap();
-        let mut expected = c.clone();
-        expected.unknown_keys.clear();
-        assert_eq!(back, expected);
+        assert_eq!(&back, c);
     }
 
     #[test]
     fn config_round_trips_through_write_config() {
         let dir = temp_files("kfgins-config-write", &[]);
-        // The inline sample (unknown keys are dropped, optional `initbgstd` kept).
+        // The inline sample (optional `initbgstd` kept).
         let c = parse_config(CONFIG, "k.yaml").unwrap();
-        assert!(!c.unknown_keys.is_empty());
         assert_config_round_trips(&c, &dir);
         // Every optional key set, awkward numbers and paths.
         let mut c = c;

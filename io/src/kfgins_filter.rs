@@ -152,7 +152,6 @@ pub fn config_for(
             corr_time_h: noise.correlation_time / 3600.0,
         },
         antenna_lever_arm_in_body_m: arr(lever_arm_in_body, 1.0),
-        unknown_keys: Vec::new(),
     }
 }
 
