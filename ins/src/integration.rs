@@ -1,6 +1,7 @@
 //! The loosely coupled GNSS/INS filter: strapdown mechanization of the compensated IMU
 //! increments, an error-state Kalman filter ([`crate::error_state`]) with closed-loop feedback,
-//! GNSS position and velocity updates with the lever arm, zero-velocity updates, χ² gating.
+//! GNSS position and velocity updates with the lever arm, zero-velocity updates, χ² gating with
+//! re-acquisition after a run of refusals ([`crate::gate`]).
 //!
 //! The covariance is propagated in steps of at most [`IntegrationOptions::propagation_interval`]
 //! (default 0.1 s) with `F` averaged over the IMU samples of the step — the structure that keeps
@@ -24,8 +25,9 @@ use crate::error_state::{
     discretize, dynamics, DynamicsInputs, GravityNoise, ImuNoise, StateLayout, StateSelection,
     Transition,
 };
+use crate::gate::{GateOptions, Reacquire};
 use crate::geodesy::{Ellipsoid, Geodetic};
-use crate::kalman::{KalmanFilter, CHI2_999};
+use crate::kalman::KalmanFilter;
 use crate::mechanization::{mechanize, ImuIncrement, NavState};
 use crate::rotation::skew;
 use crate::sensors::GnssFix;
@@ -92,8 +94,10 @@ pub struct IntegrationOptions {
     /// Longest interval between kept epochs (s): the σ of the forward solution is interpolated
     /// linearly between them, the smoother's correction likewise.
     pub smoother_interval: f64,
-    /// Gate on `νᵀS⁻¹ν`: the 0.999 χ² quantile when true, no gate when false.
+    /// Gate on `νᵀS⁻¹ν` with [`IntegrationOptions::gate`] when true; no gate when false.
     pub chi2_gate: bool,
+    /// The gate's probability and its re-acquisition after a run of refusals.
+    pub gate: GateOptions,
     /// Keep what the smoother needs at each kept epoch (full covariances and transitions);
     /// false keeps only the navigation block of the covariances (the forward σ).
     pub keep_for_smoother: bool,
@@ -147,6 +151,7 @@ impl IntegrationOptions {
             propagation_interval: 0.1,
             smoother_interval: 1.0,
             chi2_gate: true,
+            gate: GateOptions::default(),
             keep_for_smoother: true,
             initial_sensor_sigma: None,
             zupt: None,
@@ -249,8 +254,24 @@ pub struct UpdateRecord {
     pub kind: MeasurementKind,
     /// `z` (the innovation: predicted − measured, NED).
     pub innovation: Vector3<f64>,
+    /// The NIS `νᵀS⁻¹ν` (before any re-acquisition).
     pub mahalanobis2: f64,
     pub accepted: bool,
+    /// Accepted by a re-acquisition ([`crate::gate`]) although over the gate.
+    pub reacquired: bool,
+}
+
+/// One re-acquisition: the measurement that re-opened the filter to its kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reacquisition {
+    pub time: GpsTime,
+    pub kind: MeasurementKind,
+    /// Consecutive refusals of the kind before it.
+    pub refused: usize,
+    /// Seconds from the first of them.
+    pub refused_s: f64,
+    /// The measurement's NIS before the covariance was opened.
+    pub mahalanobis2: f64,
 }
 
 /// The result of the forward pass.
@@ -263,6 +284,8 @@ pub struct ForwardPass {
     pub states: Vec<NavState>,
     pub kept: Vec<KeptEpoch>,
     pub updates: Vec<UpdateRecord>,
+    /// The re-acquisitions, in time order.
+    pub reacquisitions: Vec<Reacquisition>,
     /// Measurements not used because they fall outside the IMU data.
     pub outside_imu: usize,
     pub final_sensors: SensorEstimate,
@@ -330,7 +353,20 @@ struct Filter<'a> {
     last_kept_time: GpsTime,
     /// The latest compensated body rate (rad/s), for the velocity lever-arm term.
     rate_in_body: Vector3<f64>,
+    /// Per gated kind (position, velocity): the current run of refusals (count, first time)
+    /// and the time of the last accepted update.
+    refusals: [(usize, GpsTime); 2],
+    last_accepted: [GpsTime; 2],
     pass: ForwardPass,
+}
+
+/// The index of a kind the re-acquisition watches (position 0, velocity 1).
+fn gated_kind(kind: MeasurementKind) -> Option<usize> {
+    match kind {
+        MeasurementKind::Position => Some(0),
+        MeasurementKind::Velocity => Some(1),
+        MeasurementKind::ZeroVelocity => None,
+    }
 }
 
 impl<'a> Filter<'a> {
@@ -379,6 +415,8 @@ impl<'a> Filter<'a> {
             phi_since_kept: Transition::identity(n),
             last_kept_time: init.state.time,
             rate_in_body: Vector3::zeros(),
+            refusals: [(0, init.state.time); 2],
+            last_accepted: [init.state.time; 2],
             pass: ForwardPass {
                 layout,
                 ellipsoid: opts.ellipsoid,
@@ -396,6 +434,7 @@ impl<'a> Filter<'a> {
                     correction: None,
                 }],
                 updates: Vec::new(),
+                reacquisitions: Vec::new(),
                 outside_imu: 0,
                 final_sensors: sensors,
                 final_covariance: p0,
@@ -519,32 +558,63 @@ impl<'a> Filter<'a> {
         }
     }
 
-    /// One update at the current epoch, fed back into the nominal state.
+    /// One update at the current epoch, fed back into the nominal state; a refused position or
+    /// velocity that ends a run of refusals re-acquires ([`crate::gate`]).
     fn update(&mut self, m: &Measurement) -> Result<Option<DVector<f64>>, InsError> {
         let (z, h, r) = self.model(m);
-        let gate = if self.opts.chi2_gate {
-            CHI2_999[2]
+        let gate = &self.opts.gate;
+        let threshold = if self.opts.chi2_gate {
+            gate.threshold(3)
         } else {
             f64::INFINITY
         };
+        let zv = DVector::from_column_slice(z.as_slice());
+        let rm = DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice()));
         self.kf.x.fill(0.0);
-        let out = self
-            .kf
-            .update(
-                &DVector::from_column_slice(z.as_slice()),
-                &h,
-                &DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice())),
-                gate,
-            )
-            .map_err(in_filter)?;
+        let out = self.kf.update(&zv, &h, &rm, threshold).map_err(in_filter)?;
+        let (time, kind) = (m.time(), m.kind());
+        let mut reacquired = false;
+        if let Some(k) = gated_kind(kind) {
+            if out.accepted {
+                self.refusals[k].0 = 0;
+                self.last_accepted[k] = time;
+            } else {
+                let run = &mut self.refusals[k];
+                if run.0 == 0 {
+                    run.1 = time;
+                }
+                let (refused, refused_s) = (run.0, time - run.1);
+                let due = refused >= gate.max_refusals || refused_s >= gate.max_refused_s;
+                if gate.reaction != Reacquire::Off && due {
+                    self.open_covariance(kind, &z, time - self.last_accepted[k]);
+                    self.kf
+                        .update(&zv, &h, &rm, f64::INFINITY)
+                        .map_err(in_filter)?;
+                    self.pass.reacquisitions.push(Reacquisition {
+                        time,
+                        kind,
+                        refused,
+                        refused_s,
+                        mahalanobis2: out.mahalanobis2,
+                    });
+                    self.refusals[k].0 = 0;
+                    self.last_accepted[k] = time;
+                    reacquired = true;
+                } else {
+                    run.0 += 1;
+                }
+            }
+        }
+        let accepted = out.accepted || reacquired;
         self.pass.updates.push(UpdateRecord {
-            time: m.time(),
-            kind: m.kind(),
+            time,
+            kind,
             innovation: z,
             mahalanobis2: out.mahalanobis2,
-            accepted: out.accepted,
+            accepted,
+            reacquired,
         });
-        if !out.accepted {
+        if !accepted {
             return Ok(None);
         }
         let dx = std::mem::replace(&mut self.kf.x, DVector::zeros(self.layout.dim));
@@ -555,6 +625,33 @@ impl<'a> Filter<'a> {
         }
         self.feed_back(&dx);
         Ok(Some(dx))
+    }
+
+    /// Opens the covariance to innovation `z` of a measurement of `kind` ([`Reacquire`]):
+    /// `τ` (s) since the last accepted update of the kind, at least 1 s.
+    fn open_covariance(&mut self, kind: MeasurementKind, z: &Vector3<f64>, tau: f64) {
+        let (l, p) = (&self.layout, &mut self.kf.p);
+        if self.opts.gate.reaction == Reacquire::Reset {
+            let keep: Vec<f64> = (0..6).map(|i| p[(l.pos + i, l.pos + i)]).collect();
+            for i in (l.pos..l.pos + 3).chain(l.vel..l.vel + 3) {
+                p.row_mut(i).fill(0.0);
+                p.column_mut(i).fill(0.0);
+            }
+            for (i, v) in keep.iter().enumerate() {
+                p[(l.pos + i, l.pos + i)] = *v;
+            }
+        }
+        let tau = tau.max(1.0);
+        for i in 0..3 {
+            let zi = z[i] * z[i];
+            match kind {
+                MeasurementKind::Position => {
+                    p[(l.pos + i, l.pos + i)] += zi;
+                    p[(l.vel + i, l.vel + i)] += zi / (tau * tau);
+                }
+                _ => p[(l.vel + i, l.vel + i)] += zi,
+            }
+        }
     }
 
     /// Moves an error estimate into the nominal state and sensor estimates.

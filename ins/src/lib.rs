@@ -25,6 +25,7 @@
 //!
 //! * [`error_state`] — the AIMS error state (seed eq. 5, Appendix A): layout, `F`, `Φ`, `Q`;
 //! * [`integration`] — the GNSS/INS forward filter (closed loop, lever arm, ZUPT, χ² gate);
+//! * [`gate`] — the χ² gate and its re-acquisition after a run of refusals;
 //! * [`smoother`] — the RTS smoother over it and the solution at every epoch;
 //! * [`zupt`] — stillness detection for automatic zero-velocity updates.
 //!
@@ -40,6 +41,7 @@ pub mod data_set;
 pub mod error;
 pub mod error_state;
 pub mod euler;
+pub mod gate;
 pub mod geodesy;
 pub mod integration;
 pub mod kalman;

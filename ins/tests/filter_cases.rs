@@ -301,7 +301,8 @@ fn gnss_half_an_imu_interval_off_gives_the_aligned_accuracy() {
 // 2. Lever arm.
 
 /// The true lever arm (|l| = 0.38 m) gives centimetre positions; a lever arm wrongly set to zero
-/// puts the IMU at the antenna: the position RMS grows to about |l|.
+/// puts the IMU at the antenna: the position RMS grows to about |l| (with the gate and its
+/// re-acquisition, or without the gate); a gate without re-acquisition locks the filter out.
 #[test]
 fn a_lever_arm_wrongly_set_to_zero_costs_its_magnitude() {
     let mission = Mission::simulate(&flight(), ImuGrade::NAVIGATION, SIGMA_GNSS, 21);
@@ -335,14 +336,30 @@ fn a_lever_arm_wrongly_set_to_zero_costs_its_magnitude() {
     assert!(pos_rms(&fg) <= 0.03, "true lever forward: {}", pos_rms(&fg));
     // The 0.999 gate refuses about one good fix in a thousand (here one, a χ² tail draw).
     assert!(refused(&good) <= 2, "{}", refused(&good));
-    // With the gate the 0.38 m misfit (≈ 10 σ) is refused most of the time and the solution
-    // drifts free-inertially: far worse than |l|.
-    assert!(
-        refused(&zero) > zero.updates.len() / 2,
-        "{}",
-        refused(&zero)
-    );
+    // With the gate the 0.38 m misfit (≈ 10 σ) is refused, and a second refusal in a row
+    // re-acquires (issue 15): the filter follows the fixes, the error is the lever arm as
+    // without the gate. Without re-acquisition (the gate before issue 15) it is refused most
+    // of the time and the solution drifts free-inertially: far worse than |l|.
+    assert!(!zero.reacquisitions.is_empty() && refused(&zero) <= 10);
     for s in [fz, sz] {
+        let r = pos_rms(&s);
+        assert!(
+            (0.8 * l..=1.2 * l).contains(&r),
+            "zero lever: {r} vs |l| {l}"
+        );
+    }
+    opts.chi2_gate = true;
+    opts.gate.reaction = orient_ins::gate::Reacquire::Off;
+    let locked = forward(&mission, &opts, &ms);
+    let (fl, sl) = stats(&mission, &locked, from);
+    show("zero lever, no re-acq, fwd", &fl);
+    println!("no re-acquisition: {} refused", refused(&locked));
+    assert!(
+        refused(&locked) > locked.updates.len() / 2,
+        "{}",
+        refused(&locked)
+    );
+    for s in [fl, sl] {
         assert!(pos_rms(&s) >= l, "zero lever: {} vs |l| {l}", pos_rms(&s));
     }
     // Without the gate the error is the lever arm itself, |C_b^n l| = |l| at every epoch.

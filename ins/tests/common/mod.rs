@@ -91,13 +91,13 @@ impl Mission {
 
     /// The forward pass with `opts`, GNSS removed in the `outages` windows.
     pub fn run(&self, opts: &IntegrationOptions, outages: &[(f64, f64)]) -> ForwardPass {
-        orient_ins::integration::run_forward(
-            opts,
-            &self.initial_state(),
-            &self.imu,
-            &self.measurements(outages),
-        )
-        .expect("the simulated mission runs")
+        self.run_with(opts, &self.measurements(outages))
+    }
+
+    /// The forward pass with `opts` and the measurements `ms`.
+    pub fn run_with(&self, opts: &IntegrationOptions, ms: &[Measurement]) -> ForwardPass {
+        orient_ins::integration::run_forward(opts, &self.initial_state(), &self.imu, ms)
+            .expect("the simulated mission runs")
     }
 
     pub fn options(&self) -> IntegrationOptions {
