@@ -34,9 +34,27 @@ pub fn output_interval(text: &str) -> Result<f64, String> {
     }
 }
 
-/// Reads, processes and writes one run and prints its summary (`json`: as one JSON object).
-pub fn run(paths: &InsPaths, options: &ProcessingOptions, week: u32, json: bool) -> Result<()> {
-    let input = read_input(paths)?;
+/// `--gate`: a probability in (0, 1).
+pub fn gate_probability(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v > 0.0 && v < 1.0 => Ok(v),
+        _ => Err(format!("must be a probability in (0, 1), got {text}")),
+    }
+}
+
+/// Reads, processes and writes one run and prints its summary (`json`: as one JSON object);
+/// `gate`: the χ² gate probability instead of the configuration's.
+pub fn run(
+    paths: &InsPaths,
+    options: &ProcessingOptions,
+    week: u32,
+    gate: Option<f64>,
+    json: bool,
+) -> Result<()> {
+    let mut input = read_input(paths)?;
+    if let Some(p) = gate {
+        input.integration.gate.probability = p;
+    }
     let processed = process(
         &input.integration,
         &input.initial,

@@ -108,6 +108,11 @@ enum Command {
         /// GPS week written in the navigation result's first column (docs/conventions.md §Time).
         #[arg(long, default_value_t = 0)]
         week: u32,
+        /// χ² probability of the GNSS gate, in (0, 1), instead of the configuration's
+        /// `gateprobability` (default 0.999; the re-acquisition after refusals:
+        /// docs/conventions.md §KF-GINS).
+        #[arg(long, value_name = "P", value_parser = ins::gate_probability)]
+        gate: Option<f64>,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
@@ -288,6 +293,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
             output_interval,
             week,
+            gate,
             json,
         } => ins::run(
             &InsPaths {
@@ -303,6 +309,7 @@ fn run(cli: Cli) -> Result<()> {
                 output_interval_s: output_interval,
             },
             week,
+            gate,
             json,
         )?,
         Command::Simulate {

@@ -353,3 +353,73 @@ fn zero_sigma_scale_factors_smooth() {
     println!("zero-σ scale factors, smoothed vs truth over {n} epochs: horizontal RMS {h:.4} m, vertical {v:.4} m");
     assert!(h.is_finite() && h < 0.1 && v < 0.1, "{h} {v}");
 }
+
+/// Issue 15 item 1: GNSS fixes stepping 1 m north 2 s into a MEMS land run are re-acquired,
+/// and the JSON summary says when, with the mean NIS and the count over the gate; with
+/// `gatereaction: off` in the configuration nothing is re-acquired; `--gate` sets the
+/// probability.
+#[test]
+fn a_step_in_the_fixes_is_reacquired_and_reported() {
+    let dir = common::scratch_dir("ins-cli-reacquire");
+    simulate_land(&dir, "mems", &[]);
+    let gnss = dir.join("gnss.txt");
+    let text: String = std::fs::read_to_string(&gnss)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut f: Vec<String> = l.split_whitespace().map(str::to_owned).collect();
+            if f.len() >= 7 && f[0].parse::<f64>().unwrap() >= 2.0 {
+                let lat: f64 = f[1].parse().unwrap();
+                f[1] = format!("{:.12}", lat + 1.0 / 110_850.0);
+            }
+            f.join(" ") + "\n"
+        })
+        .collect();
+    std::fs::write(&gnss, text).unwrap();
+    let config = dir.join("config.yaml");
+    let run = |config: &Path, extra: &[&str]| -> serde_json::Value {
+        let out = dir.join("out");
+        let mut args = vec![
+            "ins",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        serde_json::from_str(ok(&orient(&args)).trim()).expect("one JSON object")
+    };
+    let summary = run(&config, &[]);
+    let times: Vec<f64> = summary["reacquisitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["time"].as_f64().unwrap())
+        .collect();
+    println!(
+        "re-acquired at {times:?} s; {} refused, mean NIS {}, {} over the gate",
+        summary["gnss_refused"], summary["gnss_mean_nis"], summary["gnss_over_gate"]
+    );
+    assert!(
+        !times.is_empty() && times[0] > 2.0 && times[0] <= 5.0,
+        "{times:?}"
+    );
+    assert_eq!(summary["gate"]["reaction"], "inflate");
+    assert!(summary["gnss_refused"].as_u64().unwrap() <= 5, "{summary}");
+    assert!(
+        summary["gnss_mean_nis"].as_f64().unwrap() < 20.0,
+        "{summary}"
+    );
+    let off = dir.join("off.yaml");
+    let text = std::fs::read_to_string(&config).unwrap() + "gatereaction: off\n";
+    std::fs::write(&off, text).unwrap();
+    let locked = run(&off, &["--gate", "0.99"]);
+    assert_eq!(locked["gate"]["probability"], 0.99);
+    assert_eq!(locked["reacquisitions"], serde_json::json!([]));
+    println!(
+        "gatereaction: off — {} of {} fixes refused",
+        locked["gnss_refused"], locked["gnss_fixes"]
+    );
+    assert!(locked["gnss_refused"].as_u64().unwrap() > 50, "{locked}");
+}

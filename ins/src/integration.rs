@@ -357,6 +357,9 @@ struct Filter<'a> {
     /// and the time of the last accepted update.
     refusals: [(usize, GpsTime); 2],
     last_accepted: [GpsTime; 2],
+    /// What re-acquisitions at the current epoch added to the covariance: part of the epoch's
+    /// `P⁻` for the smoother (process noise at the epoch, not information).
+    opened: Option<DMatrix<f64>>,
     pass: ForwardPass,
 }
 
@@ -417,6 +420,7 @@ impl<'a> Filter<'a> {
             rate_in_body: Vector3::zeros(),
             refusals: [(0, init.state.time); 2],
             last_accepted: [init.state.time; 2],
+            opened: None,
             pass: ForwardPass {
                 layout,
                 ellipsoid: opts.ellipsoid,
@@ -630,6 +634,7 @@ impl<'a> Filter<'a> {
     /// Opens the covariance to innovation `z` of a measurement of `kind` ([`Reacquire`]):
     /// `τ` (s) since the last accepted update of the kind, at least 1 s.
     fn open_covariance(&mut self, kind: MeasurementKind, z: &Vector3<f64>, tau: f64) {
+        let before = self.kf.p.clone();
         let (l, p) = (&self.layout, &mut self.kf.p);
         if self.opts.gate.reaction == Reacquire::Reset {
             let keep: Vec<f64> = (0..6).map(|i| p[(l.pos + i, l.pos + i)]).collect();
@@ -652,6 +657,11 @@ impl<'a> Filter<'a> {
                 _ => p[(l.vel + i, l.vel + i)] += zi,
             }
         }
+        let change = &*p - before;
+        self.opened = Some(match self.opened.take() {
+            Some(o) => o + change,
+            None => change,
+        });
     }
 
     /// Moves an error estimate into the nominal state and sensor estimates.
@@ -690,6 +700,10 @@ impl<'a> Filter<'a> {
             }
         }
         self.pass.states.push(self.state);
+        let predicted = match self.opened.take() {
+            Some(opened) => predicted + opened,
+            None => predicted,
+        };
         self.keep(predicted, total);
         Ok(())
     }

@@ -176,20 +176,31 @@ pub fn body_kinematics(
         .collect()
 }
 
-/// Counts and innovation RMS of the updates of one measurement kind.
+/// Counts, innovation RMS and NIS of the updates of one measurement kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UpdateStats {
+    /// Accepted, re-acquisitions included.
     pub accepted: usize,
     /// Refused by the χ² gate.
     pub refused: usize,
+    /// Accepted by a re-acquisition although over the gate ([`crate::gate`]).
+    pub reacquired: usize,
     /// RMS of the accepted innovations, N, E, D (m or m/s).
     pub innovation_rms_ned: [f64; 3],
+    /// Mean NIS `νᵀS⁻¹ν` over all updates of the kind (3 for a consistent filter; NaN for none).
+    pub mean_nis: f64,
+    /// Updates whose NIS is over the gate (the refused and the re-acquisitions).
+    pub over_gate: usize,
 }
 
 /// The [`UpdateStats`] of the measurements of `kind` in `pass`.
 pub fn update_stats(pass: &ForwardPass, kind: MeasurementKind) -> UpdateStats {
     let (mut accepted, mut refused, mut sum) = (0, 0, [0.0; 3]);
+    let (mut reacquired, mut nis, mut count) = (0, 0.0, 0usize);
     for u in pass.updates.iter().filter(|u| u.kind == kind) {
+        nis += u.mahalanobis2;
+        count += 1;
+        reacquired += usize::from(u.reacquired);
         if u.accepted {
             accepted += 1;
             for (s, v) in sum.iter_mut().zip(u.innovation.iter()) {
@@ -202,7 +213,14 @@ pub fn update_stats(pass: &ForwardPass, kind: MeasurementKind) -> UpdateStats {
     UpdateStats {
         accepted,
         refused,
+        reacquired,
         innovation_rms_ned: sum.map(|s| (s / accepted.max(1) as f64).sqrt()),
+        mean_nis: if count > 0 {
+            nis / count as f64
+        } else {
+            f64::NAN
+        },
+        over_gate: refused + reacquired,
     }
 }
 

@@ -90,6 +90,24 @@ fn a_1_m_step_in_the_fixes_is_reacquired_within_seconds() {
         opts.gate.reaction = reaction;
         outcome(&mission, &mission.run_with(&opts, &ms))
     };
+    // The smoother over a pass with a re-acquisition: the opened covariance is part of that
+    // epoch's P⁻ (process noise, not information), so the step is not smoothed backwards
+    // into the epochs before it as an error.
+    let pass = mission.run_with(&mission.options(), &ms);
+    let smoothed = orient_ins::smoother::smooth(&pass).expect("smooths");
+    let (mut sum, mut n) = (0.0, 0usize);
+    for ep in smoothed
+        .epochs(&pass)
+        .filter(|e| e.state.time.seconds() >= 10.0)
+    {
+        if let Some(truth) = mission.truth_at(ep.state.time) {
+            let mut x = nav_error(&ep.state, truth);
+            x[1] -= step_east()[1];
+            sum += x[0] * x[0] + x[1] * x[1];
+            n += 1;
+        }
+    }
+    let smoothed_rms = (sum / n as f64).sqrt();
     let (off, inflate, reset) = (
         run(Reacquire::Off),
         run(Reacquire::Inflate),
@@ -113,6 +131,12 @@ fn a_1_m_step_in_the_fixes_is_reacquired_within_seconds() {
         assert!(o.rms < 0.1 && o.max < 0.3, "{} {}", o.rms, o.max);
         assert!(o.refused <= 3, "{} refused", o.refused);
     }
+    println!("smoothed (inflate): horizontal RMS {smoothed_rms:.3} m from 10 s");
+    assert!(
+        smoothed_rms <= inflate.rms,
+        "{smoothed_rms} vs {}",
+        inflate.rms
+    );
     assert!(off.reacquired_at.is_empty());
     assert!(
         off.rms > 10.0 * inflate.rms,

@@ -279,6 +279,34 @@ pub struct LastEpochJson {
     pub sigma_roll_pitch_heading_arcsec: [f64; 3],
 }
 
+/// The gate settings in the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct GateJson {
+    pub probability: f64,
+    pub max_refusals: usize,
+    pub max_refused_s: f64,
+    pub reaction: &'static str,
+}
+
+/// One re-acquisition in the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReacquisitionJson {
+    pub time: GpsTime,
+    pub kind: &'static str,
+    pub refused: usize,
+    pub refused_s: f64,
+    pub nis: f64,
+}
+
+/// The name of a measurement kind in summaries.
+fn kind_name(kind: MeasurementKind) -> &'static str {
+    match kind {
+        MeasurementKind::Position => "position",
+        MeasurementKind::Velocity => "velocity",
+        MeasurementKind::ZeroVelocity => "zero velocity",
+    }
+}
+
 /// Wall-clock times of the JSON summary (s).
 #[derive(Debug, Clone, Serialize)]
 pub struct SecondsJson {
@@ -308,6 +336,10 @@ pub struct InsSummaryJson {
     pub gnss_accepted: usize,
     pub gnss_refused: usize,
     pub gnss_innovation_rms_ned_m: [f64; 3],
+    pub gnss_mean_nis: f64,
+    pub gnss_over_gate: usize,
+    pub gate: GateJson,
+    pub reacquisitions: Vec<ReacquisitionJson>,
     pub zupt_accepted: usize,
     pub sensors: std::collections::BTreeMap<String, SensorJson>,
     pub last_epoch: Option<LastEpochJson>,
@@ -418,10 +450,28 @@ impl InsSummary<'_> {
             }
         }
         let rms = gnss.innovation_rms_ned;
+        let gate = &input.integration.gate;
         let _ = writeln!(
             t,
-            "GNSS position updates: {} accepted, {} refused by the χ² gate (0.999), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m",
-            gnss.accepted, gnss.refused, pass.outside_imu, rms[0], rms[1], rms[2]
+            "GNSS position updates: {} accepted, {} refused by the χ² gate ({}), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m; mean NIS {:.2} (3 if consistent), {} over the gate",
+            gnss.accepted, gnss.refused, gate.probability, pass.outside_imu, rms[0], rms[1], rms[2], gnss.mean_nis, gnss.over_gate
+        );
+        let times: Vec<String> = pass
+            .reacquisitions
+            .iter()
+            .map(|r| format!("{:.3}", r.time.seconds()))
+            .collect();
+        let _ = writeln!(
+            t,
+            "re-acquisitions ({}, after {} refused in a row or {} s): {}",
+            gate.reaction.name(),
+            gate.max_refusals,
+            gate.max_refused_s,
+            if times.is_empty() {
+                "none".to_string()
+            } else {
+                format!("{} — at {} s", times.len(), times.join(", "))
+            }
         );
         if self.zupt {
             let z = update_stats(pass, MeasurementKind::ZeroVelocity);
@@ -524,6 +574,25 @@ impl InsSummary<'_> {
             gnss_accepted: gnss.accepted,
             gnss_refused: gnss.refused,
             gnss_innovation_rms_ned_m: gnss.innovation_rms_ned,
+            gnss_mean_nis: gnss.mean_nis,
+            gnss_over_gate: gnss.over_gate,
+            gate: GateJson {
+                probability: input.integration.gate.probability,
+                max_refusals: input.integration.gate.max_refusals,
+                max_refused_s: input.integration.gate.max_refused_s,
+                reaction: input.integration.gate.reaction.name(),
+            },
+            reacquisitions: pass
+                .reacquisitions
+                .iter()
+                .map(|r| ReacquisitionJson {
+                    time: r.time,
+                    kind: kind_name(r.kind),
+                    refused: r.refused,
+                    refused_s: r.refused_s,
+                    nis: r.mahalanobis2,
+                })
+                .collect(),
             zupt_accepted: update_stats(pass, MeasurementKind::ZeroVelocity).accepted,
             sensors,
             last_epoch,

@@ -41,6 +41,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use orient_ins::gate::Reacquire;
 use orient_ins::{
     roll_pitch_heading_from_rot_nav_from_body, rot_nav_from_body_from_roll_pitch_heading, Geodetic,
     GpsTime, ImuIncrement, NavState,
@@ -445,8 +446,8 @@ pub struct KfGinsImuNoise {
     pub corr_time_h: f64,
 }
 
-/// The top-level keys of a KF-GINS configuration: every key KF-GINS's `kf_gins.cpp` reads
-/// (all of them are read into [`KfGinsConfig`]). Any other key is an error.
+/// The top-level keys of a configuration: every key KF-GINS's `kf_gins.cpp` reads (all of them
+/// are read into [`KfGinsConfig`]) and orient's `gate…` keys. Any other key is an error.
 pub const CONFIG_KEYS: &[&str] = &[
     "imupath",
     "gnsspath",
@@ -471,6 +472,11 @@ pub const CONFIG_KEYS: &[&str] = &[
     "initsastd",
     "imunoise",
     "antlever",
+    // orient's own (the χ² gate, docs/conventions.md §KF-GINS).
+    "gateprobability",
+    "gatemaxrefusals",
+    "gatemaxrefusedtime",
+    "gatereaction",
 ];
 
 /// The keys of the `imunoise:` block.
@@ -581,6 +587,13 @@ pub struct KfGinsConfig {
     pub imu_noise: KfGinsImuNoise,
     /// `antlever`: GNSS antenna lever arm, forward, right, down in the IMU frame (m).
     pub antenna_lever_arm_in_body_m: [f64; 3],
+    /// The χ² gate ([`orient_ins::gate::GateOptions`]; orient's keys, not KF-GINS's):
+    /// `gateprobability` in (0, 1), `gatemaxrefusals` ≥ 1, `gatemaxrefusedtime` (s) > 0,
+    /// `gatereaction` `off` | `inflate` | `reset`; `None` where absent (the defaults).
+    pub gate_probability: Option<f64>,
+    pub gate_max_refusals: Option<u64>,
+    pub gate_max_refused_time_s: Option<f64>,
+    pub gate_reaction: Option<Reacquire>,
 }
 
 #[derive(Debug)]
@@ -975,6 +988,29 @@ impl<'a> Fields<'a> {
         }
     }
 
+    /// An optional number that must satisfy `ok` (`what` says how in the error).
+    fn opt_number_in(
+        &mut self,
+        key: &str,
+        what: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> Result<Option<f64>, IoError> {
+        let Some(e) = self.get(key) else {
+            return Ok(None);
+        };
+        let v = self.number_of(key, e)?;
+        if ok(v) {
+            Ok(Some(v))
+        } else {
+            Err(parse_error(
+                self.file,
+                e.line,
+                self.path(key),
+                format!("must be {what}, found {v}"),
+            ))
+        }
+    }
+
     /// A list of three standard deviations (or noise densities), each ≥ 0.
     fn std_vec3_of(&self, key: &str, e: &'a Entry) -> Result<[f64; 3], IoError> {
         let v = self.vec3_of(key, e)?;
@@ -1098,6 +1134,38 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
         init_accel_scale_std_ppm: f.opt_std_vec3("initsastd")?,
         imu_noise,
         antenna_lever_arm_in_body_m: f.vec3("antlever")?,
+        gate_probability: f
+            .opt_number_in("gateprobability", "in (0, 1)", |v| v > 0.0 && v < 1.0)?,
+        gate_max_refusals: match f.get("gatemaxrefusals") {
+            Some(e) => {
+                let n = crate::text::unsigned(
+                    file,
+                    e.line,
+                    "gatemaxrefusals",
+                    f.scalar_of("gatemaxrefusals", e)?,
+                )?;
+                if n == 0 {
+                    return Err(parse_error(file, e.line, "gatemaxrefusals", "must be ≥ 1"));
+                }
+                Some(n)
+            }
+            None => None,
+        },
+        gate_max_refused_time_s: f.opt_number_in("gatemaxrefusedtime", "> 0 s", |v| v > 0.0)?,
+        gate_reaction: match f.get("gatereaction") {
+            Some(e) => {
+                let name = f.scalar_of("gatereaction", e)?;
+                Some(Reacquire::from_name(name).ok_or_else(|| {
+                    parse_error(
+                        file,
+                        e.line,
+                        "gatereaction",
+                        format!("expected `off`, `inflate` or `reset`, found `{name}`"),
+                    )
+                })?)
+            }
+            None => None,
+        },
     };
     if let Some(e) = f.get("initpos") {
         if !(-90.0..=90.0).contains(&config.init_lat_lon_deg_height_m[0]) {
@@ -1195,6 +1263,18 @@ pub fn write_config(path: &Path, config: &KfGinsConfig) -> Result<(), IoError> {
         if let Some(v) = value {
             let _ = writeln!(text, "{key}: {}", yaml_vec3(v));
         }
+    }
+    if let Some(p) = config.gate_probability {
+        let _ = writeln!(text, "gateprobability: {p:?}");
+    }
+    if let Some(n) = config.gate_max_refusals {
+        let _ = writeln!(text, "gatemaxrefusals: {n}");
+    }
+    if let Some(t) = config.gate_max_refused_time_s {
+        let _ = writeln!(text, "gatemaxrefusedtime: {t:?}");
+    }
+    if let Some(r) = config.gate_reaction {
+        let _ = writeln!(text, "gatereaction: {}", r.name());
     }
     let noise = &config.imu_noise;
     text.push_str("imunoise:\n");
@@ -1544,6 +1624,35 @@ antlever:  [ 0.136, -0.301, -0.184 ]
         assert_eq!(edit_distance("initbgstdd", "initbgstd"), 1);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
         assert_eq!(edit_distance("", "abc"), 3);
+    }
+
+    /// orient's gate keys are read, validated with their line, and written back.
+    #[test]
+    fn gate_keys_read_and_are_checked() {
+        let text = CONFIG.replacen(
+            "# last line",
+            "gateprobability: 0.99\ngatemaxrefusals: 4\ngatemaxrefusedtime: 2.5\ngatereaction: reset",
+            1,
+        );
+        let c = parse_config(&text, "k.yaml").unwrap();
+        assert_eq!(c.gate_probability, Some(0.99));
+        assert_eq!(c.gate_max_refusals, Some(4));
+        assert_eq!(c.gate_max_refused_time_s, Some(2.5));
+        assert_eq!(c.gate_reaction, Some(Reacquire::Reset));
+        let dir = temp_files("kfgins-gate-keys", &[]);
+        assert_config_round_trips(&c, &dir);
+        let (options, _) = crate::kfgins_filter::filter_setup(&c, GpsTime(456300.0));
+        assert_eq!(options.gate.max_refusals, 4);
+        assert_eq!(options.gate.reaction, Reacquire::Reset);
+        for (to, expected) in [
+            ("gateprobability: 1", "k.yaml:24: field `gateprobability`: must be in (0, 1), found 1"),
+            ("gatemaxrefusals: 0", "k.yaml:24: field `gatemaxrefusals`: must be ≥ 1"),
+            ("gatemaxrefusedtime: -1", "k.yaml:24: field `gatemaxrefusedtime`: must be > 0 s"),
+            ("gatereaction: restart", "k.yaml:24: field `gatereaction`: expected `off`, `inflate` or `reset`, found `restart`"),
+        ] {
+            let e = parse_config(&CONFIG.replacen("# last line", to, 1), "k.yaml").unwrap_err();
+            assert!(e.to_string().starts_with(expected), "{e}\n  expected: {expected}");
+        }
     }
 
     #[test]

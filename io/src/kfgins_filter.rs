@@ -75,6 +75,13 @@ pub fn filter_setup(
             accel_scale: or(config.init_accel_scale_std_ppm, PPM, noise.accel_scale),
         });
     }
+    let gate = &mut options.gate;
+    gate.probability = config.gate_probability.unwrap_or(gate.probability);
+    gate.max_refusals = config
+        .gate_max_refusals
+        .map_or(gate.max_refusals, |n| n as usize);
+    gate.max_refused_s = config.gate_max_refused_time_s.unwrap_or(gate.max_refused_s);
+    gate.reaction = config.gate_reaction.unwrap_or(gate.reaction);
     let [lat, lon, h] = config.init_lat_lon_deg_height_m;
     let [roll, pitch, yaw] = config.init_roll_pitch_yaw_deg.map(f64::to_radians);
     let rot = rot_nav_from_body_from_roll_pitch_heading(roll, pitch, yaw);
@@ -152,6 +159,10 @@ pub fn config_for(
             corr_time_h: noise.correlation_time / 3600.0,
         },
         antenna_lever_arm_in_body_m: arr(lever_arm_in_body, 1.0),
+        gate_probability: None,
+        gate_max_refusals: None,
+        gate_max_refused_time_s: None,
+        gate_reaction: None,
     }
 }
 
