@@ -218,17 +218,7 @@ fn automatic_zupt_holds_a_stopped_van_through_an_outage() {
     ]));
     let run = |name: &str, extra: &[&str]| {
         let out = dir.join(name);
-        let config = dir.join("config.yaml");
-        let mut args = vec![
-            "ins",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        let summary: serde_json::Value = serde_json::from_str(ok(&orient(&args)).trim()).unwrap();
+        let summary = ins_json(&dir.join("config.yaml"), &out, extra);
         let e = orient_ins::Ellipsoid::WGS84;
         let nav = orient_io::kfgins::read_nav(&out.join("navresult.nav")).unwrap();
         let truth = orient_io::kfgins::read_nav(&dir.join("truth.nav")).unwrap();
@@ -256,6 +246,20 @@ fn automatic_zupt_holds_a_stopped_van_through_an_outage() {
     assert_eq!(n_without, 0);
     assert!(n_with >= 150, "{n_with} ZUPTs");
     assert!(with < 0.01 && with * 10.0 < without, "{with} vs {without}");
+}
+
+/// `orient ins --config config --out out --json extra…`: the JSON summary.
+fn ins_json(config: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "ins",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    serde_json::from_str(ok(&orient(&args)).trim()).expect("one JSON object")
 }
 
 /// `simulate --plan land` for 2 min with `grade` (and GNSS outages `START:END`) into `dir`.
@@ -286,15 +290,7 @@ fn forward_run_writes_the_filters_sigma() {
     let dir = common::scratch_dir("ins-cli-forward-sigma");
     simulate_land(&dir, "tactical", &["60:90"]);
     let out_dir = dir.join("out");
-    let stdout = ok(&orient(&[
-        "ins",
-        "--config",
-        dir.join("config.yaml").to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--json",
-    ]));
-    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    let summary = ins_json(&dir.join("config.yaml"), &out_dir, &[]);
     let rms = orient_io::sbet::read_smrmsg(&out_dir.join("smrmsg.out")).unwrap();
     let horizontal = |t: f64| {
         let r = rms.iter().rev().find(|r| r.time.seconds() <= t).unwrap();
@@ -331,18 +327,11 @@ fn zero_sigma_scale_factors_smooth() {
         })
         .collect();
     std::fs::write(&config, text).unwrap();
-    let stdout = ok(&orient(&[
-        "ins",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        dir.join("out").to_str().unwrap(),
-        "--states",
-        "kf-gins",
-        "--smooth",
-        "--json",
-    ]));
-    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    let summary = ins_json(
+        &config,
+        &dir.join("out"),
+        &["--states", "kf-gins", "--smooth"],
+    );
     assert_eq!(summary["smoothed"], true);
     for block in ["gyro_scale", "accel_scale"] {
         let s = &summary["sensors"][block];
@@ -377,19 +366,7 @@ fn a_step_in_the_fixes_is_reacquired_and_reported() {
         .collect();
     std::fs::write(&gnss, text).unwrap();
     let config = dir.join("config.yaml");
-    let run = |config: &Path, extra: &[&str]| -> serde_json::Value {
-        let out = dir.join("out");
-        let mut args = vec![
-            "ins",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        serde_json::from_str(ok(&orient(&args)).trim()).expect("one JSON object")
-    };
+    let run = |config: &Path, extra: &[&str]| ins_json(config, &dir.join("out"), extra);
     let summary = run(&config, &[]);
     let times: Vec<f64> = summary["reacquisitions"]
         .as_array()

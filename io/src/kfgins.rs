@@ -1581,6 +1581,19 @@ antlever:  [ 0.136, -0.301, -0.184 ]
         assert_eq!(c.end_time_s, Some(GpsTime(457000.5)));
     }
 
+    /// Each `(from, to, expected)`: `CONFIG` with `from` replaced by `to` fails with a message
+    /// that starts with `expected`.
+    fn assert_config_errors(cases: &[(&str, &str, &str)]) {
+        for (from, to, expected) in cases {
+            assert!(CONFIG.contains(from), "{from}");
+            let e = parse_config(&CONFIG.replacen(from, to, 1), "k.yaml").unwrap_err();
+            assert!(
+                e.to_string().starts_with(expected),
+                "{e}\n  expected: {expected}"
+            );
+        }
+    }
+
     /// Issue 15 item 5: a key that is not KF-GINS's is an error naming file, line and the
     /// nearest known key (top level and in `imunoise:`); a key far from every known one lists
     /// them. The configurations shipped in the shared data and written by `write_config` read.
@@ -1613,14 +1626,7 @@ antlever:  [ 0.136, -0.301, -0.184 ]
                 "k.yaml:22: field `imunoise.extra`: unknown key (the keys of `imunoise:` are: arw, vrw,",
             ),
         ];
-        for (from, to, expected) in cases {
-            assert!(CONFIG.contains(from), "{from}");
-            let e = parse_config(&CONFIG.replacen(from, to, 1), "k.yaml").unwrap_err();
-            assert!(
-                e.to_string().starts_with(expected),
-                "{e}\n  expected: {expected}"
-            );
-        }
+        assert_config_errors(&cases);
         assert_eq!(edit_distance("initbgstdd", "initbgstd"), 1);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
         assert_eq!(edit_distance("", "abc"), 3);
@@ -1644,15 +1650,13 @@ antlever:  [ 0.136, -0.301, -0.184 ]
         let (options, _) = crate::kfgins_filter::filter_setup(&c, GpsTime(456300.0));
         assert_eq!(options.gate.max_refusals, 4);
         assert_eq!(options.gate.reaction, Reacquire::Reset);
-        for (to, expected) in [
-            ("gateprobability: 1", "k.yaml:24: field `gateprobability`: must be in (0, 1), found 1"),
-            ("gatemaxrefusals: 0", "k.yaml:24: field `gatemaxrefusals`: must be ≥ 1"),
-            ("gatemaxrefusedtime: -1", "k.yaml:24: field `gatemaxrefusedtime`: must be > 0 s"),
-            ("gatereaction: restart", "k.yaml:24: field `gatereaction`: expected `off`, `inflate` or `reset`, found `restart`"),
-        ] {
-            let e = parse_config(&CONFIG.replacen("# last line", to, 1), "k.yaml").unwrap_err();
-            assert!(e.to_string().starts_with(expected), "{e}\n  expected: {expected}");
-        }
+        let last = "# last line";
+        assert_config_errors(&[
+            (last, "gateprobability: 1", "k.yaml:24: field `gateprobability`: must be in (0, 1), found 1"),
+            (last, "gatemaxrefusals: 0", "k.yaml:24: field `gatemaxrefusals`: must be ≥ 1"),
+            (last, "gatemaxrefusedtime: -1", "k.yaml:24: field `gatemaxrefusedtime`: must be > 0 s"),
+            (last, "gatereaction: restart", "k.yaml:24: field `gatereaction`: expected `off`, `inflate` or `reset`, found `restart`"),
+        ]);
     }
 
     #[test]
@@ -1714,14 +1718,7 @@ antlever:  [ 0.136, -0.301, -0.184 ]
                 "k.yaml:15: field `indentation`: tabs",
             ),
         ];
-        for (from, to, expected) in cases {
-            assert!(CONFIG.contains(from), "{from}");
-            let e = parse_config(&CONFIG.replacen(from, to, 1), "k.yaml").unwrap_err();
-            assert!(
-                e.to_string().starts_with(expected),
-                "{e}\n  expected: {expected}"
-            );
-        }
+        assert_config_errors(&cases);
         let e =
             parse_config(&CONFIG.replace("imunoise:\n", "imunoise: 3\n"), "k.yaml").unwrap_err();
         assert!(
