@@ -360,6 +360,8 @@ struct Filter<'a> {
     /// What re-acquisitions at the current epoch added to the covariance: part of the epoch's
     /// `P⁻` for the smoother (process noise at the epoch, not information).
     opened: Option<DMatrix<f64>>,
+    /// The gate on the NIS of a 3-component update (∞ without the gate).
+    threshold: f64,
     pass: ForwardPass,
 }
 
@@ -421,6 +423,11 @@ impl<'a> Filter<'a> {
             refusals: [(0, init.state.time); 2],
             last_accepted: [init.state.time; 2],
             opened: None,
+            threshold: if opts.chi2_gate {
+                opts.gate.threshold(3)
+            } else {
+                f64::INFINITY
+            },
             pass: ForwardPass {
                 layout,
                 ellipsoid: opts.ellipsoid,
@@ -566,12 +573,7 @@ impl<'a> Filter<'a> {
     /// velocity that ends a run of refusals re-acquires ([`crate::gate`]).
     fn update(&mut self, m: &Measurement) -> Result<Option<DVector<f64>>, InsError> {
         let (z, h, r) = self.model(m);
-        let gate = &self.opts.gate;
-        let threshold = if self.opts.chi2_gate {
-            gate.threshold(3)
-        } else {
-            f64::INFINITY
-        };
+        let (gate, threshold) = (&self.opts.gate, self.threshold);
         let zv = DVector::from_column_slice(z.as_slice());
         let rm = DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice()));
         self.kf.x.fill(0.0);
