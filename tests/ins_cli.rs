@@ -218,17 +218,7 @@ fn automatic_zupt_holds_a_stopped_van_through_an_outage() {
     ]));
     let run = |name: &str, extra: &[&str]| {
         let out = dir.join(name);
-        let config = dir.join("config.yaml");
-        let mut args = vec![
-            "ins",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        let summary: serde_json::Value = serde_json::from_str(ok(&orient(&args)).trim()).unwrap();
+        let summary = ins_json(&dir.join("config.yaml"), &out, extra);
         let e = orient_ins::Ellipsoid::WGS84;
         let nav = orient_io::kfgins::read_nav(&out.join("navresult.nav")).unwrap();
         let truth = orient_io::kfgins::read_nav(&dir.join("truth.nav")).unwrap();
@@ -256,4 +246,157 @@ fn automatic_zupt_holds_a_stopped_van_through_an_outage() {
     assert_eq!(n_without, 0);
     assert!(n_with >= 150, "{n_with} ZUPTs");
     assert!(with < 0.01 && with * 10.0 < without, "{with} vs {without}");
+}
+
+/// `orient ins --config config --out out --json extra…`: the JSON summary.
+fn ins_json(config: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "ins",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    serde_json::from_str(ok(&orient(&args)).trim()).expect("one JSON object")
+}
+
+/// `simulate --plan land` for 2 min with `grade` (and GNSS outages `START:END`) into `dir`.
+fn simulate_land(dir: &Path, grade: &str, outages: &[&str]) {
+    let mut args = vec![
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plan",
+        "land",
+        "--grade",
+        grade,
+        "--minutes",
+        "2",
+        "--seed",
+        "3",
+    ];
+    for o in outages {
+        args.extend(["--gnss-outage", o]);
+    }
+    ok(&orient(&args));
+}
+
+/// Issue 15 item 4: without `--smooth` the SMRMSG file and the JSON `last_epoch` carry the
+/// forward filter's σ — growing through a 30 s GNSS outage, not the initial σ repeated.
+#[test]
+fn forward_run_writes_the_filters_sigma() {
+    let dir = common::scratch_dir("ins-cli-forward-sigma");
+    simulate_land(&dir, "tactical", &["60:90"]);
+    let out_dir = dir.join("out");
+    let summary = ins_json(&dir.join("config.yaml"), &out_dir, &[]);
+    let rms = orient_io::sbet::read_smrmsg(&out_dir.join("smrmsg.out")).unwrap();
+    let horizontal = |t: f64| {
+        let r = rms.iter().rev().find(|r| r.time.seconds() <= t).unwrap();
+        r.sigma_pos_ned_m[0].hypot(r.sigma_pos_ned_m[1])
+    };
+    let (first, before, end) = (horizontal(0.01), horizontal(59.9), horizontal(89.9));
+    println!("SMRMSG horizontal σ: first {first:.4} m, before the outage {before:.4} m, at its end {end:.4} m");
+    assert!(end > 3.0 * before, "{before} → {end}");
+    let last = summary["last_epoch"]["sigma_pos_ned_m"][0]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (last - 0.05).abs() > 0.01,
+        "last σ N {last} m: the initial 0.05 m"
+    );
+}
+
+/// Issue 15 item 2: scale factors with zero σ (`gsstd`/`asstd` 0, no `initsgstd`/`initsastd`)
+/// are fixed states: `--smooth` runs (it failed with "innovation covariance is singular") and
+/// reports them with σ 0.
+#[test]
+fn zero_sigma_scale_factors_smooth() {
+    let dir = common::scratch_dir("ins-cli-zero-sigma");
+    simulate_land(&dir, "mems", &[]);
+    let config = dir.join("config.yaml");
+    let text: String = std::fs::read_to_string(&config)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("initsgstd") && !l.starts_with("initsastd"))
+        .map(|l| match l.trim_start() {
+            s if s.starts_with("gsstd:") => "  gsstd: [0, 0, 0]\n".to_string(),
+            s if s.starts_with("asstd:") => "  asstd: [0, 0, 0]\n".to_string(),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&config, text).unwrap();
+    let summary = ins_json(
+        &config,
+        &dir.join("out"),
+        &["--states", "kf-gins", "--smooth"],
+    );
+    assert_eq!(summary["smoothed"], true);
+    for block in ["gyro_scale", "accel_scale"] {
+        let s = &summary["sensors"][block];
+        assert_eq!(s["sigma"], serde_json::json!([0.0, 0.0, 0.0]), "{summary}");
+        assert_eq!(s["value"], serde_json::json!([0.0, 0.0, 0.0]), "{summary}");
+    }
+    let (h, v, _, n) = compare(&dir.join("out/navresult.nav"), &dir.join("truth.nav"));
+    println!("zero-σ scale factors, smoothed vs truth over {n} epochs: horizontal RMS {h:.4} m, vertical {v:.4} m");
+    assert!(h.is_finite() && h < 0.1 && v < 0.1, "{h} {v}");
+}
+
+/// Issue 15 item 1: GNSS fixes stepping 1 m north 2 s into a MEMS land run are re-acquired,
+/// and the JSON summary says when, with the mean NIS and the count over the gate; with
+/// `gatereaction: off` in the configuration nothing is re-acquired; `--gate` sets the
+/// probability.
+#[test]
+fn a_step_in_the_fixes_is_reacquired_and_reported() {
+    let dir = common::scratch_dir("ins-cli-reacquire");
+    simulate_land(&dir, "mems", &[]);
+    let gnss = dir.join("gnss.txt");
+    let text: String = std::fs::read_to_string(&gnss)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut f: Vec<String> = l.split_whitespace().map(str::to_owned).collect();
+            if f.len() >= 7 && f[0].parse::<f64>().unwrap() >= 2.0 {
+                let lat: f64 = f[1].parse().unwrap();
+                f[1] = format!("{:.12}", lat + 1.0 / 110_850.0);
+            }
+            f.join(" ") + "\n"
+        })
+        .collect();
+    std::fs::write(&gnss, text).unwrap();
+    let config = dir.join("config.yaml");
+    let run = |config: &Path, extra: &[&str]| ins_json(config, &dir.join("out"), extra);
+    let summary = run(&config, &[]);
+    let times: Vec<f64> = summary["reacquisitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["time"].as_f64().unwrap())
+        .collect();
+    println!(
+        "re-acquired at {times:?} s; {} refused, mean NIS {}, {} over the gate",
+        summary["gnss_refused"], summary["gnss_mean_nis"], summary["gnss_over_gate"]
+    );
+    assert!(
+        !times.is_empty() && times[0] > 2.0 && times[0] <= 5.0,
+        "{times:?}"
+    );
+    assert_eq!(summary["gate"]["reaction"], "inflate");
+    assert!(summary["gnss_refused"].as_u64().unwrap() <= 5, "{summary}");
+    assert!(
+        summary["gnss_mean_nis"].as_f64().unwrap() < 20.0,
+        "{summary}"
+    );
+    let off = dir.join("off.yaml");
+    let text = std::fs::read_to_string(&config).unwrap() + "gatereaction: off\n";
+    std::fs::write(&off, text).unwrap();
+    let locked = run(&off, &["--gate", "0.99"]);
+    assert_eq!(locked["gate"]["probability"], 0.99);
+    assert_eq!(locked["reacquisitions"], serde_json::json!([]));
+    println!(
+        "gatereaction: off — {} of {} fixes refused",
+        locked["gnss_refused"], locked["gnss_fixes"]
+    );
+    assert!(locked["gnss_refused"].as_u64().unwrap() > 50, "{locked}");
 }

@@ -1,6 +1,7 @@
 //! The loosely coupled GNSS/INS filter: strapdown mechanization of the compensated IMU
 //! increments, an error-state Kalman filter ([`crate::error_state`]) with closed-loop feedback,
-//! GNSS position and velocity updates with the lever arm, zero-velocity updates, χ² gating.
+//! GNSS position and velocity updates with the lever arm, zero-velocity updates, χ² gating with
+//! re-acquisition after a run of refusals ([`crate::gate`]).
 //!
 //! The covariance is propagated in steps of at most [`IntegrationOptions::propagation_interval`]
 //! (default 0.1 s) with `F` averaged over the IMU samples of the step — the structure that keeps
@@ -8,11 +9,13 @@
 //! sums, not the 21×21 covariance. A measurement between two IMU samples splits the increment
 //! in proportion to time, so the update happens at the measurement's own epoch.
 //!
-//! For the smoother the pass keeps, at every update and at least every
-//! [`IntegrationOptions::smoother_interval`] seconds, the predicted and updated covariance, the
-//! transition since the previous kept epoch, and the correction fed back (see
-//! [`crate::smoother`]). Memory: one [`NavState`] (88 bytes) per IMU epoch plus
-//! `3·n²·8` bytes per kept epoch (10.6 kB for n = 21).
+//! The pass keeps, at every update and at least every [`IntegrationOptions::smoother_interval`]
+//! seconds, the predicted and updated covariance (the σ of the forward solution at that epoch)
+//! and the correction fed back; for the smoother ([`IntegrationOptions::keep_for_smoother`]) the
+//! full `n × n` covariances and the transition since the previous kept epoch (see
+//! [`crate::smoother`]), otherwise only their 9 × 9 navigation block. Memory: one [`NavState`]
+//! (88 bytes) per IMU epoch plus `3·n²·8` bytes per kept epoch (10.6 kB for n = 21; 1.3 kB
+//! without the smoother).
 
 pub use crate::error::{IntegrationError, NotFiniteValue};
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
@@ -22,8 +25,9 @@ use crate::error_state::{
     discretize, dynamics, DynamicsInputs, GravityNoise, ImuNoise, StateLayout, StateSelection,
     Transition,
 };
+use crate::gate::{GateOptions, Reacquire};
 use crate::geodesy::{Ellipsoid, Geodetic};
-use crate::kalman::{KalmanFilter, CHI2_999};
+use crate::kalman::KalmanFilter;
 use crate::mechanization::{mechanize, ImuIncrement, NavState};
 use crate::progress::{ignore_progress, Progress, ProgressFn};
 use crate::rotation::skew;
@@ -88,11 +92,15 @@ pub struct IntegrationOptions {
     pub lever_arm_sigma: f64,
     /// Longest covariance propagation step (s).
     pub propagation_interval: f64,
-    /// Longest interval between epochs kept for the smoother (s).
+    /// Longest interval between kept epochs (s): the σ of the forward solution is interpolated
+    /// linearly between them, the smoother's correction likewise.
     pub smoother_interval: f64,
-    /// Gate on `νᵀS⁻¹ν`: the 0.999 χ² quantile when true, no gate when false.
+    /// Gate on `νᵀS⁻¹ν` with [`IntegrationOptions::gate`] when true; no gate when false.
     pub chi2_gate: bool,
-    /// Keep the epochs the smoother needs.
+    /// The gate's probability and its re-acquisition after a run of refusals.
+    pub gate: GateOptions,
+    /// Keep what the smoother needs at each kept epoch (full covariances and transitions);
+    /// false keeps only the navigation block of the covariances (the forward σ).
     pub keep_for_smoother: bool,
     /// Initial σ of the sensor-error states when they differ from the noise model's
     /// stationary σ (KF-GINS `initbgstd` …).
@@ -144,6 +152,7 @@ impl IntegrationOptions {
             propagation_interval: 0.1,
             smoother_interval: 1.0,
             chi2_gate: true,
+            gate: GateOptions::default(),
             keep_for_smoother: true,
             initial_sensor_sigma: None,
             zupt: None,
@@ -222,17 +231,18 @@ pub fn ned_difference(ellipsoid: &Ellipsoid, a: &Geodetic, b: &Geodetic) -> Vect
     ellipsoid.ned_velocity(b, &d)
 }
 
-/// One epoch kept for the smoother.
+/// One kept epoch: the forward σ there and what the smoother needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeptEpoch {
     pub time: GpsTime,
     /// Index of the epoch's (corrected) state in [`ForwardPass::states`].
     pub state_index: usize,
-    /// `P⁻`: before the updates of this epoch.
+    /// `P⁻`: before the updates of this epoch (`n × n` when kept for the smoother, else its
+    /// 9 × 9 navigation block).
     pub predicted: DMatrix<f64>,
-    /// `P⁺`: after them.
+    /// `P⁺`: after them (the same size as `predicted`).
     pub updated: DMatrix<f64>,
-    /// `Φ` from the previous kept epoch.
+    /// `Φ` from the previous kept epoch (`n × n`; 0 × 0 when not kept for the smoother).
     pub transition: DMatrix<f64>,
     /// The error estimate fed back at this epoch (`None`: no update).
     pub correction: Option<DVector<f64>>,
@@ -245,8 +255,24 @@ pub struct UpdateRecord {
     pub kind: MeasurementKind,
     /// `z` (the innovation: predicted − measured, NED).
     pub innovation: Vector3<f64>,
+    /// The NIS `νᵀS⁻¹ν` (before any re-acquisition).
     pub mahalanobis2: f64,
     pub accepted: bool,
+    /// Accepted by a re-acquisition ([`crate::gate`]) although over the gate.
+    pub reacquired: bool,
+}
+
+/// One re-acquisition: the measurement that re-opened the filter to its kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reacquisition {
+    pub time: GpsTime,
+    pub kind: MeasurementKind,
+    /// Consecutive refusals of the kind before it.
+    pub refused: usize,
+    /// Seconds from the first of them.
+    pub refused_s: f64,
+    /// The measurement's NIS before the covariance was opened.
+    pub mahalanobis2: f64,
 }
 
 /// The result of the forward pass.
@@ -259,6 +285,8 @@ pub struct ForwardPass {
     pub states: Vec<NavState>,
     pub kept: Vec<KeptEpoch>,
     pub updates: Vec<UpdateRecord>,
+    /// The re-acquisitions, in time order.
+    pub reacquisitions: Vec<Reacquisition>,
     /// Measurements not used because they fall outside the IMU data.
     pub outside_imu: usize,
     pub final_sensors: SensorEstimate,
@@ -326,7 +354,25 @@ struct Filter<'a> {
     last_kept_time: GpsTime,
     /// The latest compensated body rate (rad/s), for the velocity lever-arm term.
     rate_in_body: Vector3<f64>,
+    /// Per gated kind (position, velocity): the current run of refusals (count, first time)
+    /// and the time of the last accepted update.
+    refusals: [(usize, GpsTime); 2],
+    last_accepted: [GpsTime; 2],
+    /// What re-acquisitions at the current epoch added to the covariance: part of the epoch's
+    /// `P⁻` for the smoother (process noise at the epoch, not information).
+    opened: Option<DMatrix<f64>>,
+    /// The gate on the NIS of a 3-component update (∞ without the gate).
+    threshold: f64,
     pass: ForwardPass,
+}
+
+/// The index of a kind the re-acquisition watches (position 0, velocity 1).
+fn gated_kind(kind: MeasurementKind) -> Option<usize> {
+    match kind {
+        MeasurementKind::Position => Some(0),
+        MeasurementKind::Velocity => Some(1),
+        MeasurementKind::ZeroVelocity => None,
+    }
 }
 
 impl<'a> Filter<'a> {
@@ -375,6 +421,14 @@ impl<'a> Filter<'a> {
             phi_since_kept: Transition::identity(n),
             last_kept_time: init.state.time,
             rate_in_body: Vector3::zeros(),
+            refusals: [(0, init.state.time); 2],
+            last_accepted: [init.state.time; 2],
+            opened: None,
+            threshold: if opts.chi2_gate {
+                opts.gate.threshold(3)
+            } else {
+                f64::INFINITY
+            },
             pass: ForwardPass {
                 layout,
                 ellipsoid: opts.ellipsoid,
@@ -382,12 +436,17 @@ impl<'a> Filter<'a> {
                 kept: vec![KeptEpoch {
                     time: init.state.time,
                     state_index: 0,
-                    predicted: p0.clone(),
-                    updated: p0.clone(),
-                    transition: DMatrix::identity(n, n),
+                    predicted: kept_block(opts, &p0),
+                    updated: kept_block(opts, &p0),
+                    transition: if opts.keep_for_smoother {
+                        DMatrix::identity(n, n)
+                    } else {
+                        DMatrix::zeros(0, 0)
+                    },
                     correction: None,
                 }],
                 updates: Vec::new(),
+                reacquisitions: Vec::new(),
                 outside_imu: 0,
                 final_sensors: sensors,
                 final_covariance: p0,
@@ -511,32 +570,58 @@ impl<'a> Filter<'a> {
         }
     }
 
-    /// One update at the current epoch, fed back into the nominal state.
+    /// One update at the current epoch, fed back into the nominal state; a refused position or
+    /// velocity that ends a run of refusals re-acquires ([`crate::gate`]).
     fn update(&mut self, m: &Measurement) -> Result<Option<DVector<f64>>, InsError> {
         let (z, h, r) = self.model(m);
-        let gate = if self.opts.chi2_gate {
-            CHI2_999[2]
-        } else {
-            f64::INFINITY
-        };
+        let (gate, threshold) = (&self.opts.gate, self.threshold);
+        let zv = DVector::from_column_slice(z.as_slice());
+        let rm = DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice()));
         self.kf.x.fill(0.0);
-        let out = self
-            .kf
-            .update(
-                &DVector::from_column_slice(z.as_slice()),
-                &h,
-                &DMatrix::from_diagonal(&DVector::from_column_slice(r.as_slice())),
-                gate,
-            )
-            .map_err(in_filter)?;
+        let out = self.kf.update(&zv, &h, &rm, threshold).map_err(in_filter)?;
+        let (time, kind) = (m.time(), m.kind());
+        let mut reacquired = false;
+        if let Some(k) = gated_kind(kind) {
+            if out.accepted {
+                self.refusals[k].0 = 0;
+                self.last_accepted[k] = time;
+            } else {
+                let run = &mut self.refusals[k];
+                if run.0 == 0 {
+                    run.1 = time;
+                }
+                let (refused, refused_s) = (run.0, time - run.1);
+                let due = refused >= gate.max_refusals || refused_s >= gate.max_refused_s;
+                if gate.reaction != Reacquire::Off && due {
+                    self.open_covariance(kind, &z, time - self.last_accepted[k]);
+                    self.kf
+                        .update(&zv, &h, &rm, f64::INFINITY)
+                        .map_err(in_filter)?;
+                    self.pass.reacquisitions.push(Reacquisition {
+                        time,
+                        kind,
+                        refused,
+                        refused_s,
+                        mahalanobis2: out.mahalanobis2,
+                    });
+                    self.refusals[k].0 = 0;
+                    self.last_accepted[k] = time;
+                    reacquired = true;
+                } else {
+                    run.0 += 1;
+                }
+            }
+        }
+        let accepted = out.accepted || reacquired;
         self.pass.updates.push(UpdateRecord {
-            time: m.time(),
-            kind: m.kind(),
+            time,
+            kind,
             innovation: z,
             mahalanobis2: out.mahalanobis2,
-            accepted: out.accepted,
+            accepted,
+            reacquired,
         });
-        if !out.accepted {
+        if !accepted {
             return Ok(None);
         }
         let dx = std::mem::replace(&mut self.kf.x, DVector::zeros(self.layout.dim));
@@ -547,6 +632,39 @@ impl<'a> Filter<'a> {
         }
         self.feed_back(&dx);
         Ok(Some(dx))
+    }
+
+    /// Opens the covariance to innovation `z` of a measurement of `kind` ([`Reacquire`]):
+    /// `τ` (s) since the last accepted update of the kind, at least 1 s.
+    fn open_covariance(&mut self, kind: MeasurementKind, z: &Vector3<f64>, tau: f64) {
+        let before = self.kf.p.clone();
+        let (l, p) = (&self.layout, &mut self.kf.p);
+        if self.opts.gate.reaction == Reacquire::Reset {
+            let keep: Vec<f64> = (0..6).map(|i| p[(l.pos + i, l.pos + i)]).collect();
+            for i in (l.pos..l.pos + 3).chain(l.vel..l.vel + 3) {
+                p.row_mut(i).fill(0.0);
+                p.column_mut(i).fill(0.0);
+            }
+            for (i, v) in keep.iter().enumerate() {
+                p[(l.pos + i, l.pos + i)] = *v;
+            }
+        }
+        let tau = tau.max(1.0);
+        for i in 0..3 {
+            let zi = z[i] * z[i];
+            match kind {
+                MeasurementKind::Position => {
+                    p[(l.pos + i, l.pos + i)] += zi;
+                    p[(l.vel + i, l.vel + i)] += zi / (tau * tau);
+                }
+                _ => p[(l.vel + i, l.vel + i)] += zi,
+            }
+        }
+        let change = &*p - before;
+        self.opened = Some(match self.opened.take() {
+            Some(o) => o + change,
+            None => change,
+        });
     }
 
     /// Moves an error estimate into the nominal state and sensor estimates.
@@ -585,25 +703,41 @@ impl<'a> Filter<'a> {
             }
         }
         self.pass.states.push(self.state);
+        let predicted = match self.opened.take() {
+            Some(opened) => predicted + opened,
+            None => predicted,
+        };
         self.keep(predicted, total);
         Ok(())
     }
 
     fn keep(&mut self, predicted: DMatrix<f64>, correction: Option<DVector<f64>>) {
-        if !self.opts.keep_for_smoother {
-            return;
-        }
         let n = self.layout.dim;
+        let (predicted, transition) = if self.opts.keep_for_smoother {
+            let phi = std::mem::replace(&mut self.phi_since_kept, Transition::identity(n));
+            (predicted, phi.to_dense())
+        } else {
+            (kept_block(self.opts, &predicted), DMatrix::zeros(0, 0))
+        };
         self.pass.kept.push(KeptEpoch {
             time: self.state.time,
             state_index: self.pass.states.len() - 1,
             predicted,
-            updated: self.kf.p.clone(),
-            transition: std::mem::replace(&mut self.phi_since_kept, Transition::identity(n))
-                .to_dense(),
+            updated: kept_block(self.opts, &self.kf.p),
+            transition,
             correction,
         });
         self.last_kept_time = self.state.time;
+    }
+}
+
+/// The covariance a kept epoch stores: all of `p` for the smoother, else its navigation block
+/// (δr, δv, φ: the first 9 rows and columns).
+fn kept_block(opts: &IntegrationOptions, p: &DMatrix<f64>) -> DMatrix<f64> {
+    if opts.keep_for_smoother {
+        p.clone()
+    } else {
+        p.view((0, 0), (9, 9)).into_owned()
     }
 }
 
@@ -784,9 +918,7 @@ pub fn run_forward_with_progress(
                 }
             }
             filter.propagate();
-            if opts.keep_for_smoother
-                && t - filter.last_kept_time >= opts.smoother_interval - EPOCH_TOLERANCE
-            {
+            if t - filter.last_kept_time >= opts.smoother_interval - EPOCH_TOLERANCE {
                 let p = filter.kf.p.clone();
                 filter.pass.states.push(filter.state);
                 filter.keep(p, None);
