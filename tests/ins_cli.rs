@@ -372,7 +372,7 @@ fn a_step_in_the_fixes_is_reacquired_and_reported() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|r| r["time"].as_f64().unwrap())
+        .map(|r| r["time_s"].as_f64().unwrap())
         .collect();
     println!(
         "re-acquired at {times:?} s; {} refused, mean NIS {}, {} over the gate",
