@@ -132,17 +132,20 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
     if let Some(p) = &req.save_json {
         orient_io::write_atomically(p, format!("{value}\n").as_bytes())?;
     }
-    req.output.write(&AdjustmentOutputs {
-        network: net,
-        result,
-        labelled: &adjusted.points,
-        system: adjusted.system.as_ref(),
-        crs: loaded.crs.as_ref(),
-        image_size_px: loaded.image_size_px,
-        formats: req.output.formats(),
-        json: &value,
-        report: &text,
-    })?;
+    req.output.write(
+        &loaded.title,
+        &AdjustmentOutputs {
+            network: net,
+            result,
+            labelled: &adjusted.points,
+            system: adjusted.system.as_ref(),
+            crs: loaded.crs.as_ref(),
+            image_size_px: loaded.image_size_px,
+            formats: req.output.formats(),
+            json: &value,
+            report: &text,
+        },
+    )?;
     if req.json {
         println!("{value}");
     } else {

@@ -176,17 +176,21 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     let value = serde_json::to_value(CalibrationJson::new(&calibration, refit, seconds))?;
     // Files only now, after everything succeeded; the folder first (it renders every file
     // before writing one, so a format that cannot be written leaves nothing behind).
-    args.output.write(&AdjustmentOutputs {
-        network: &calibration.network,
-        result: &calibration.result,
-        labelled: &[],
-        system: None,
-        crs: None,
-        image_size_px: Some(frame_camera(&calibration)?.image_size_px),
-        formats: args.output.formats(),
-        json: &value,
-        report: &text,
-    })?;
+    let title = format!("orient calibrate: {range_name}");
+    args.output.write(
+        &title,
+        &AdjustmentOutputs {
+            network: &calibration.network,
+            result: &calibration.result,
+            labelled: &[],
+            system: None,
+            crs: None,
+            image_size_px: Some(frame_camera(&calibration)?.image_size_px),
+            formats: args.output.formats(),
+            json: &value,
+            report: &text,
+        },
+    )?;
     if let Some(path) = &args.report {
         orient_io::write_atomically(path, text.as_bytes())?;
     }

@@ -1,11 +1,16 @@
 //! `orient ins`: KF-GINS configuration + IMU + GNSS files → forward filter (→ RTS smoother) →
-//! KF-GINS navigation result, SBET and SMRMSG, and a summary. The files are
-//! `orient_io::ins_processing`, the run `orient_ins::processing`.
+//! KF-GINS navigation result, SBET and SMRMSG, a summary and optionally the HTML report. The
+//! files are `orient_io::ins_processing` and `orient_io::html_report`, the run
+//! `orient_ins::processing`.
+
+use std::path::Path;
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use orient_ins::error_state::StateSelection;
 use orient_ins::processing::{process, ProcessingOptions};
+use orient_io::html_report::ins::ins_page;
+use orient_io::html_report::write_page;
 use orient_io::ins_processing::{read_input, write_solution, InsPaths, InsSummary};
 
 /// `--states`: the error-state blocks.
@@ -34,8 +39,15 @@ pub fn output_interval(text: &str) -> Result<f64, String> {
     }
 }
 
-/// Reads, processes and writes one run and prints its summary (`json`: as one JSON object).
-pub fn run(paths: &InsPaths, options: &ProcessingOptions, week: u32, json: bool) -> Result<()> {
+/// Reads, processes and writes one run (and the HTML report to `html`, rendered before the
+/// first file is written) and prints its summary (`json`: as one JSON object).
+pub fn run(
+    paths: &InsPaths,
+    options: &ProcessingOptions,
+    week: u32,
+    json: bool,
+    html: Option<&Path>,
+) -> Result<()> {
     let input = read_input(paths)?;
     let processed = process(
         &input.integration,
@@ -45,7 +57,18 @@ pub fn run(paths: &InsPaths, options: &ProcessingOptions, week: u32, json: bool)
         options,
     )
     .with_context(|| format!("processing {}", input.imu_path.display()))?;
+    let page = match html {
+        Some(path) => {
+            let title = format!("orient ins: {}", paths.config.display());
+            Some((path, ins_page(&title, &input, &processed)?))
+        }
+        None => None,
+    };
     let files = write_solution(&input, &processed, week)?;
+    if let Some((path, page)) = page {
+        write_page(path, &page)?;
+        eprintln!("wrote {}", path.display());
+    }
     let summary = InsSummary {
         input: &input,
         processed: &processed,

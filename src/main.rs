@@ -111,6 +111,10 @@ enum Command {
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
+        /// Write a self-contained HTML report (inline SVG figures: trajectory, σ over time,
+        /// GNSS outages, sensor estimates; docs/outputs.md).
+        #[arg(long, value_name = "FILE")]
+        html: Option<PathBuf>,
     },
     /// Simulate an airborne or land-vehicle IMU + GNSS data set with its truth, in the KF-GINS text formats:
     /// `imu.txt` (increments with the errors of the IMU grade), `gnss.txt` (1 Hz antenna fixes,
@@ -289,6 +293,7 @@ fn run(cli: Cli) -> Result<()> {
             output_interval,
             week,
             json,
+            html,
         } => ins::run(
             &InsPaths {
                 config,
@@ -304,6 +309,7 @@ fn run(cli: Cli) -> Result<()> {
             },
             week,
             json,
+            html.as_deref(),
         )?,
         Command::Simulate {
             out,

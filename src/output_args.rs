@@ -1,10 +1,13 @@
-//! `--out DIR` and `--calibration-format`, shared by `orient adjust` and `orient calibrate`:
-//! the folder of result files (`orient_io::output_dir`).
+//! `--out DIR`, `--calibration-format` and `--html FILE`, shared by `orient adjust` and
+//! `orient calibrate`: the folder of result files (`orient_io::output_dir`) and the HTML report
+//! (`orient_io::html_report`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
+use orient_io::html_report::adjustment::network_page;
+use orient_io::html_report::write_page;
 use orient_io::output_dir::{write_outputs, AdjustmentOutputs, CalibrationFormat, FormatChoice};
 
 /// The output-folder options.
@@ -24,6 +27,12 @@ pub struct OutputArgs {
     /// named on stderr); a format named here that cannot be written is an error.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub calibration_format: Option<Vec<FormatArg>>,
+    /// Write a self-contained HTML report (inline SVG figures: residuals over the frame,
+    /// distortion with σ band, IO correlations, coverage, plan view with σ ellipses, residuals
+    /// per image and group, GPS/INS residuals per strip). Written after --out, so it may go
+    /// into that folder. See docs/outputs.md.
+    #[arg(long, value_name = "FILE")]
+    pub html: Option<PathBuf>,
 }
 
 /// `--calibration-format`.
@@ -56,11 +65,25 @@ impl OutputArgs {
         }
     }
 
-    /// Writes the folder when `--out` was given, one line per file on stderr.
-    pub fn write(&self, outputs: &AdjustmentOutputs<'_>) -> Result<()> {
-        let Some(dir) = &self.out else {
-            return Ok(());
+    /// Writes the folder when `--out` was given, one line per file on stderr, then the HTML
+    /// report (titled `title`) when `--html` was given; the page is rendered before anything
+    /// is written.
+    pub fn write(&self, title: &str, outputs: &AdjustmentOutputs<'_>) -> Result<()> {
+        let page = match &self.html {
+            Some(path) => Some((path, network_page(title, outputs)?)),
+            None => None,
         };
+        if let Some(dir) = &self.out {
+            self.write_folder(dir, outputs)?;
+        }
+        if let Some((path, page)) = page {
+            write_page(path, &page)?;
+            eprintln!("wrote {}", path.display());
+        }
+        Ok(())
+    }
+
+    fn write_folder(&self, dir: &Path, outputs: &AdjustmentOutputs<'_>) -> Result<()> {
         let report = write_outputs(dir, outputs)?;
         for f in &report.written {
             match f.note.as_str() {

@@ -21,8 +21,11 @@
 //!   (corrected measured point − projected point, image frame x right, y up), mm and px (mm /
 //!   the pixel pitch), and `|v| / σ` with the observation's a-priori σ.
 
-use nalgebra::{Matrix3, Point3};
+use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector6};
+use orient_ba::models::gnss_ins::InsPose;
 use orient_ba::models::network::{AdjustmentResult, Network, PointKind};
+use orient_ba::models::sensor_orientation::BoresightEstimate;
+use orient_ba::Residual;
 use orient_ins::{
     omega_phi_kappa_from_rot, roll_pitch_heading_from_rot_nav_from_body, Ellipsoid, LocalFrame,
 };
@@ -176,6 +179,54 @@ pub fn image_residuals(net: &Network, result: &AdjustmentResult) -> Vec<ImageRes
                 v_px: [v[0] / pitch[0], v[1] / pitch[1]],
                 normalised: v[0].hypot(v[1]) / o.sigma_mm,
             }
+        })
+        .collect()
+}
+
+/// The residual of one GPS/INS exterior-orientation observation at the adjusted values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InsResidual {
+    pub image: String,
+    /// The observation's strip ([`orient_ba::models::sensor_orientation::InsObservation::strip`]).
+    pub strip: Option<usize>,
+    /// `r_pos = X0 − (p(dt) + s + R_mb(dt)·o)` (m, map axes; [`InsPose`]).
+    pub position_m: [f64; 3],
+    /// `r_att = Log(R_mb(dt)ᵀ R_mc R_bcᵀ)` (rad, about the body axes; [`InsPose`]).
+    pub attitude_rad: [f64; 3],
+    /// `|W r|` with `W` the observation's square-root information (unitless).
+    pub normalised: f64,
+}
+
+/// The residual of every GPS/INS observation of the adjusted `net` with the adjusted
+/// boresight, offset, time offset and strip shifts of `estimate` ([`InsPose`]'s formula,
+/// evaluated by the residual itself). An observation that cannot be evaluated (an image index
+/// out of range, a non-finite value) is left out.
+pub fn ins_residuals(net: &Network, estimate: &BoresightEstimate) -> Vec<InsResidual> {
+    let b = &estimate.boresight;
+    let quat = |q: &UnitQuaternion<f64>| [q.w, q.i, q.j, q.k];
+    let bore = quat(&b.rot_body_from_cam);
+    let offset: [f64; 3] = b.offset_in_body.into();
+    net.ins_observations
+        .iter()
+        .filter_map(|o| {
+            let image = net.images.get(o.image)?;
+            let shift = o
+                .strip
+                .and_then(|s| estimate.strip_shifts.iter().find(|e| e.strip == s))
+                .map_or([0.0; 3], |e| e.shift);
+            let rot = quat(&image.rot_cam_from_map);
+            let centre: [f64; 3] = image.centre_in_map.coords.into();
+            let params: [&[f64]; 6] = [&rot, &centre, &bore, &offset, &[b.time_offset], &shift];
+            let mut r = [0.0; 6];
+            o.pose.evaluate(&params, &mut r, None).ok()?;
+            let w = InsPose::sqrt_information(&o.covariance).ok()?;
+            Some(InsResidual {
+                image: image.name.clone(),
+                strip: o.strip,
+                position_m: [r[0], r[1], r[2]],
+                attitude_rad: [r[3], r[4], r[5]],
+                normalised: (w * Vector6::from(r)).norm(),
+            })
         })
         .collect()
 }

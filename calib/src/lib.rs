@@ -37,6 +37,7 @@ pub mod boresight;
 pub mod calibration_output;
 pub mod camera_export;
 pub mod check_points;
+pub mod distortion_curves;
 pub mod error;
 pub mod georef;
 pub mod image_calibration;

@@ -16,6 +16,7 @@ use crate::integration::{
     run_forward, ForwardPass, InitialState, IntegrationOptions, Measurement, MeasurementKind,
 };
 use crate::smoother::{forward_solution, smooth, SolutionEpoch};
+use crate::time::GpsTime;
 use crate::zupt::ZuptDetector;
 use crate::ImuIncrement;
 use crate::InsError;
@@ -276,4 +277,58 @@ pub fn sensor_estimates(pass: &ForwardPass) -> Vec<SensorBlockEstimate> {
         })
     })
     .collect()
+}
+
+/// The GNSS outages of a pass: [`outages`] of its GNSS position measurements (accepted or
+/// refused) over its first to last state. A pass without any position measurement is one
+/// outage over all its states.
+pub fn gnss_outages(pass: &ForwardPass, min_gap_s: f64) -> Vec<(GpsTime, GpsTime)> {
+    let (Some(first), Some(last)) = (pass.states.first(), pass.states.last()) else {
+        return Vec::new();
+    };
+    let times: Vec<GpsTime> = pass
+        .updates
+        .iter()
+        .filter(|u| u.kind == MeasurementKind::Position)
+        .map(|u| u.time)
+        .collect();
+    outages(&times, first.time, last.time, min_gap_s)
+}
+
+/// The intervals longer than `min_gap_s` between `start`, the measurement `times` (in time
+/// order) and `end`: `(start, end)` of each, in time order.
+pub fn outages(
+    times: &[GpsTime],
+    start: GpsTime,
+    end: GpsTime,
+    min_gap_s: f64,
+) -> Vec<(GpsTime, GpsTime)> {
+    let mut edges = Vec::with_capacity(times.len() + 2);
+    edges.push(start);
+    edges.extend_from_slice(times);
+    edges.push(end);
+    edges
+        .windows(2)
+        .filter(|w| w[1] - w[0] > min_gap_s)
+        .map(|w| (w[0], w[1]))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Gaps inside, at the start and at the end are found; shorter ones are not.
+    #[test]
+    fn outages_are_the_long_gaps_including_the_ends() {
+        let t = GpsTime;
+        let times: Vec<GpsTime> = [5.0, 6.0, 7.0, 20.0, 21.0].map(t).to_vec();
+        let found = outages(&times, t(0.0), t(30.0), 2.0);
+        assert_eq!(
+            found,
+            vec![(t(0.0), t(5.0)), (t(7.0), t(20.0)), (t(21.0), t(30.0))]
+        );
+        assert_eq!(outages(&[], t(0.0), t(1.0), 2.0), vec![]);
+        assert_eq!(outages(&[], t(0.0), t(3.0), 2.0), vec![(t(0.0), t(3.0))]);
+    }
 }

@@ -232,7 +232,7 @@ pub fn selection_name(selection: &StateSelection) -> &'static str {
 }
 
 /// The unit a sensor block is reported in and its factor from SI.
-fn display_unit(block: SensorBlock) -> (&'static str, f64) {
+pub(crate) fn display_unit(block: SensorBlock) -> (&'static str, f64) {
     match block {
         SensorBlock::GyroBias => ("deg/h", 180.0 / std::f64::consts::PI * 3600.0),
         SensorBlock::AccelBias | SensorBlock::GravityDisturbance => ("mGal", 1e5),

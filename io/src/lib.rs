@@ -56,6 +56,7 @@ pub mod error;
 pub mod exposures;
 pub mod exposures_write;
 pub mod georef_table;
+pub mod html_report;
 pub mod ins_data_set;
 pub mod ins_poses;
 pub mod ins_processing;
