@@ -231,17 +231,27 @@ fn every_report_renders_in_headless_chromium() {
         );
     }
 
-    // GNSS/INS: the AIMS chain of the README, with the ins report on the way.
-    let aims = dir.join("aims");
-    simulate_aims(&aims, "7");
+    // ins: a 5-minute land run with a GNSS outage.
+    let land = dir.join("land");
+    ok(&orient(&[
+        "simulate",
+        "--plan",
+        "land",
+        "--minutes",
+        "5",
+        "--gnss-outage",
+        "100:160",
+        "--out",
+        &s(&land),
+    ]));
     let ins_html = dir.join("ins.html");
     ok(&orient(&[
         "ins",
         "--config",
-        &s(&aims.join("config.yaml")),
+        &s(&land.join("config.yaml")),
         "--smooth",
         "--out",
-        &s(&aims.join("ins")),
+        &s(&land.join("ins")),
         "--html",
         &s(&ins_html),
     ]));
@@ -257,6 +267,23 @@ fn every_report_renders_in_headless_chromium() {
             "sensor-gyro_bias",
         ],
     );
+    let html = std::fs::read_to_string(&ins_html).unwrap();
+    assert!(
+        html.contains("GNSS outages (gaps &gt; ") && html.matches("\nGNSS outage\n").count() >= 3,
+        "the outage is in the table, the trajectory and both σ plots"
+    );
+
+    // GNSS/INS adjustment: the AIMS chain of the README.
+    let aims = dir.join("aims");
+    simulate_aims(&aims, "7");
+    ok(&orient(&[
+        "ins",
+        "--config",
+        &s(&aims.join("config.yaml")),
+        "--smooth",
+        "--out",
+        &s(&aims.join("ins")),
+    ]));
     let adjust_html = dir.join("adjustment.html");
     ok(&orient(&[
         "adjust",

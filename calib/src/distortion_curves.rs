@@ -236,7 +236,7 @@ mod tests {
             correlation: &correlation,
         };
         let curves = distortion_curves(&iop, &precision, 2.0, 2);
-        let (a, d, b) = (9.0e-14, 16.0e-14, 0.3 * 3.0e-7 * 4.0e-7);
+        let (a, d, b): (f64, f64, f64) = (9.0e-14, 16.0e-14, 0.3 * 3.0e-7 * 4.0e-7);
         let lambda = 0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt();
         assert_eq!(curves.decentring_mm[1], 0.0);
         assert!((curves.decentring_sigma_mm[1] / (4.0 * lambda.sqrt()) - 1.0).abs() < 1e-9);

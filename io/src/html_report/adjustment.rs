@@ -70,12 +70,13 @@ pub fn network_page(title: &str, out: &AdjustmentOutputs<'_>) -> Result<Page, Io
             ),
         ),
     ];
-    let mut sections = Vec::new();
-    if is_calibration(result) {
-        let (rows, calib) = calibration_sections(net, result, out.image_size_px)?;
+    let calibration = if is_calibration(result) {
+        let (rows, sections) = calibration_sections(net, result, out.image_size_px)?;
         summary.extend(rows);
-        sections.extend(calib);
-    }
+        sections
+    } else {
+        Vec::new()
+    };
     if let Some(system) = out.system {
         let e = &system.estimate;
         let angles = system.angles();
@@ -109,12 +110,19 @@ pub fn network_page(title: &str, out: &AdjustmentOutputs<'_>) -> Result<Page, Io
             ),
         ));
     }
+    // A calibration leads with its calibration figures, a GNSS/INS adjustment with the
+    // adjustment and the GPS/INS residuals.
+    let mut sections = Vec::new();
+    if out.system.is_none() {
+        sections.extend(calibration.iter().cloned());
+    }
     sections.push(adjustment_section(out)?);
     let mut largest = largest_residuals(&residuals);
     if let Some(system) = out.system {
         let ins = ins_residuals(net, &system.estimate);
         sections.push(gnss_ins_section(&ins)?);
         largest.tables.push(largest_ins(&ins));
+        sections.extend(calibration);
     }
     sections.push(largest);
     Ok(Page {
@@ -155,7 +163,7 @@ fn adjustment_section(out: &AdjustmentOutputs<'_>) -> Result<Section, IoError> {
         .chain(&tie_s)
         .chain(&control_s)
         .filter_map(|s| *s)
-        .flat_map(|s| s)
+        .flatten()
         .filter(|s| s.is_finite() && *s > 0.0)
         .collect();
     sigmas.sort_by(f64::total_cmp);

@@ -16,6 +16,9 @@ use super::plot::{self, round_down_125, Curve, Curves, FrameVectors};
 use super::{figure, with_sigma, Section};
 use crate::IoError;
 
+/// `(quantity, value)` rows of a page's summary table.
+pub type SummaryRows = Vec<(String, String)>;
+
 /// At most this many per-image residual figures.
 const MAX_IMAGE_FIGURES: usize = 36;
 
@@ -47,7 +50,7 @@ pub fn calibration_sections(
     net: &Network,
     result: &AdjustmentResult,
     image_size_px: Option<[u32; 2]>,
-) -> Result<(Vec<(String, String)>, Vec<Section>), IoError> {
+) -> Result<(SummaryRows, Vec<Section>), IoError> {
     let Some(camera) = net.cameras.first() else {
         return Ok((Vec::new(), Vec::new()));
     };
@@ -56,7 +59,7 @@ pub fn calibration_sections(
         .first()
         .copied()
         .unwrap_or([None; io::SIZE]);
-    let summary: Vec<(String, String)> = (0..io::SIZE)
+    let summary: SummaryRows = (0..io::SIZE)
         .filter(|&p| sigma[p].is_some() || camera.iop[p] != 0.0)
         .map(|p| {
             let unit = match io::UNITS[p] {
@@ -204,7 +207,7 @@ pub fn calibration_sections(
     let mut sections = vec![Section {
         heading: "Calibration".into(),
         note: format!(
-            "Camera `{}`: pixel pitch {} × {} mm; IO in the sensor frame (mm from the top-left corner, y down), \
+            "Camera `{}`: pixel pitch {:.6} × {:.6} mm; IO in the sensor frame (mm from the top-left corner, y down), \
              distortion of docs/conventions.md §Camera.",
             camera.name, pitch[0], pitch[1]
         ),

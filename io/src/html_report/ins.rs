@@ -149,7 +149,7 @@ pub fn ins_page(title: &str, input: &InsInput, processed: &Processed) -> Result<
             }),
             format!(
                 "The processed trajectory in plan (east, north in m of the local ENU frame at the first epoch, {:.6}°, {:.6}°; \
-                 equal scales), every {stride}. epoch drawn; GNSS outages in red.",
+                 equal scales), one epoch in {stride} drawn; GNSS outages in red.",
                 first.state.position.lat.to_degrees(),
                 first.state.position.lon.to_degrees()
             ),

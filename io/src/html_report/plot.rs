@@ -222,7 +222,9 @@ pub(crate) fn curves(c: &Curves<'_>) -> Result<String, String> {
             [y - b, y + b]
         })
     });
-    let (y0, y1) = span(ys.chain([0.0]), 0.05);
+    let (y0, mut y1) = span(ys.chain([0.0]), 0.05);
+    // Room for the legend above the curves.
+    y1 += 0.25 * (y1 - y0);
     render(c.size, |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(c.title, (FONT, 18))
@@ -331,7 +333,11 @@ pub(crate) fn heat_map(title: &str, names: &[&str], matrix: &[Vec<f64>]) -> Resu
                 ))?;
                 let ink = if t > 0.6 { WHITE } else { BLACK };
                 root.draw(&Text::new(
-                    format!("{v:+.2}"),
+                    if v.abs() < 0.005 {
+                        " 0.00".to_string()
+                    } else {
+                        format!("{v:+.2}")
+                    },
                     (x + 3, y + cell / 2 - 5),
                     (FONT, 11).into_font().color(&ink),
                 ))?;
@@ -388,7 +394,11 @@ pub(crate) fn bars(b: &Bars<'_>) -> Result<String, String> {
             [v - e, v + e]
         })
     });
-    let (y0, y1) = span(ys.chain([0.0]), 0.08);
+    let (y0, mut y1) = span(ys.chain([0.0]), 0.08);
+    if m > 1 {
+        // Room for the legend above the bars.
+        y1 += 0.3 * (y1 - y0);
+    }
     let categories = b.categories;
     render(b.size, |root| {
         let mut chart = ChartBuilder::on(root)
@@ -437,12 +447,13 @@ pub(crate) fn bars(b: &Bars<'_>) -> Result<String, String> {
                 ))?;
             }
         }
-        if b.series.len() > 1 || b.series.iter().any(|s| s.sigma.is_some()) {
+        if b.series.len() > 1 {
             chart
                 .configure_series_labels()
                 .label_font((FONT, 13))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
                 .draw()?;
         }
         Ok(())
@@ -596,7 +607,8 @@ mod tests {
             size: (400, 300),
         })
         .unwrap();
-        assert!(svg.starts_with("<svg") && svg.contains(">vectors<") && svg.contains(">1 px<"));
+        // plotters writes each text on a line of its own inside its <text> element.
+        assert!(svg.starts_with("<svg") && svg.contains("\nvectors\n") && svg.contains("\n1 px\n"));
         let x = [0.0, 1.0, 2.0];
         let svg = curves(&Curves {
             title: "curves",
@@ -613,8 +625,8 @@ mod tests {
             size: (500, 300),
         })
         .unwrap();
-        assert!(svg.contains("<polygon") && svg.contains(">r (mm)<"));
+        assert!(svg.contains("<polygon") && svg.contains("\nr (mm)\n"));
         let svg = heat_map("ρ", &["c", "xp"], &[vec![1.0, -0.5], vec![-0.5, 1.0]]).unwrap();
-        assert!(svg.contains(">-0.50<") || svg.contains(">−0.50<") || svg.contains("-0.50"));
+        assert!(svg.contains("\n-0.50\n") && svg.contains("\n+1.00\n"));
     }
 }
