@@ -171,6 +171,8 @@ fn calibrates_the_table6_camera_from_rendered_images() {
         .arg(&yaml)
         .arg("--out")
         .arg(out.join("results"))
+        .arg("--html")
+        .arg(out.join("results").join("report.html"))
         .output()
         .expect("run orient");
     let seconds = t.elapsed().as_secs_f64();
@@ -269,6 +271,23 @@ fn calibrates_the_table6_camera_from_rendered_images() {
         "residuals.csv",
     ] {
         assert!(results.join(f).is_file(), "{f}");
+    }
+    // --html: the calibration report with its figures (rendered in a browser by
+    // tests/html_reports.rs).
+    let html = std::fs::read_to_string(results.join("report.html")).expect("HTML report");
+    for id in [
+        "residuals-frame",
+        "distortion-radial",
+        "distortion-decentring",
+        "io-correlation",
+        "coverage",
+        "residuals-image-23",
+        "plan",
+    ] {
+        assert!(
+            html.contains(&format!("<figure id=\"{id}\">")),
+            "figure {id}"
+        );
     }
     println!("CLI time {seconds:.1} s");
     let _ = std::fs::remove_dir_all(&out);

@@ -2,6 +2,7 @@
 //! backend (text as SVG `<text>` elements: no font files at build or run time). The data come
 //! in display units with their axis labels; these functions only draw.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -93,29 +94,7 @@ pub(crate) fn frame_vectors(f: &FrameVectors<'_>) -> Result<String, String> {
     let [w, h] = f.frame_mm;
     let small = f.size.0 < 500;
     render(f.size, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(f.title, (FONT, if small { 13 } else { 18 }))
-            .margin(8)
-            .x_label_area_size(if small { 28 } else { 40 })
-            .y_label_area_size(if small { 40 } else { 55 })
-            .build_cartesian_2d(-0.55 * w..0.55 * w, -0.62 * h..0.55 * h)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_labels(if small { 3 } else { 7 })
-            .y_labels(if small { 3 } else { 7 })
-            .x_desc("x (mm)")
-            .y_desc("y (mm)")
-            .label_style((FONT, if small { 10 } else { 13 }))
-            .draw()?;
-        let corners = [
-            (-0.5 * w, -0.5 * h),
-            (0.5 * w, -0.5 * h),
-            (0.5 * w, 0.5 * h),
-            (-0.5 * w, 0.5 * h),
-            (-0.5 * w, -0.5 * h),
-        ];
-        chart.draw_series(std::iter::once(PathElement::new(corners.to_vec(), BLACK)))?;
+        let mut chart = frame_chart(root, f.title, f.frame_mm, -0.62, small)?;
         let blue = colour(0);
         chart.draw_series(f.vectors.iter().map(|&([x, y], [vx, vy])| {
             PathElement::new(
@@ -150,6 +129,58 @@ pub(crate) fn frame_vectors(f: &FrameVectors<'_>) -> Result<String, String> {
     })
 }
 
+/// A chart of an image frame `[w, h]` (mm, centred, x right, y up) from y = `bottom`·h to
+/// 0.55·h, its axes and the frame outline; `small` for the per-image figures.
+fn frame_chart<'a, 'b>(
+    root: &'a Area<'b>,
+    title: &str,
+    [w, h]: [f64; 2],
+    bottom: f64,
+    small: bool,
+) -> Result<FrameChart<'a, 'b>, Box<dyn std::error::Error>> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, (FONT, if small { 13 } else { 18 }))
+        .margin(8)
+        .x_label_area_size(if small { 28 } else { 40 })
+        .y_label_area_size(if small { 40 } else { 55 })
+        .build_cartesian_2d(-0.55 * w..0.55 * w, bottom * h..0.55 * h)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(if small { 3 } else { 7 })
+        .y_labels(if small { 3 } else { 7 })
+        .x_desc("x (mm)")
+        .y_desc("y (mm)")
+        .label_style((FONT, if small { 10 } else { 13 }))
+        .draw()?;
+    let corners = [
+        (-0.5 * w, -0.5 * h),
+        (0.5 * w, -0.5 * h),
+        (0.5 * w, 0.5 * h),
+        (-0.5 * w, 0.5 * h),
+        (-0.5 * w, -0.5 * h),
+    ];
+    chart.draw_series(std::iter::once(PathElement::new(corners.to_vec(), BLACK)))?;
+    Ok(chart)
+}
+
+/// A chart on f64 axes.
+type Chart2d<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+type FrameChart<'a, 'b> = Chart2d<'a, 'b>;
+
+/// The legend of `chart` at `position`.
+fn legend<'a, 'b: 'a>(chart: &mut Chart2d<'a, 'b>, position: SeriesLabelPosition) -> DrawResult {
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(position)
+        .draw()?;
+    Ok(())
+}
+
 /// Points over an image frame, one colour per group (e.g. per image).
 pub(crate) fn frame_points(
     title: &str,
@@ -157,29 +188,8 @@ pub(crate) fn frame_points(
     groups: &[Vec<[f64; 2]>],
     size: (u32, u32),
 ) -> Result<String, String> {
-    let [w, h] = frame_mm;
     render(size, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, (FONT, 18))
-            .margin(8)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d(-0.55 * w..0.55 * w, -0.55 * h..0.55 * h)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x (mm)")
-            .y_desc("y (mm)")
-            .label_style((FONT, 13))
-            .draw()?;
-        let corners = [
-            (-0.5 * w, -0.5 * h),
-            (0.5 * w, -0.5 * h),
-            (0.5 * w, 0.5 * h),
-            (-0.5 * w, 0.5 * h),
-            (-0.5 * w, -0.5 * h),
-        ];
-        chart.draw_series(std::iter::once(PathElement::new(corners.to_vec(), BLACK)))?;
+        let mut chart = frame_chart(root, title, frame_mm, -0.55, false)?;
         for (k, g) in groups.iter().enumerate() {
             let c = colour(k);
             chart.draw_series(
@@ -283,13 +293,7 @@ pub(crate) fn curves(c: &Curves<'_>) -> Result<String, String> {
                     PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     })
 }
@@ -448,13 +452,7 @@ pub(crate) fn bars(b: &Bars<'_>) -> Result<String, String> {
             }
         }
         if b.series.len() > 1 {
-            chart
-                .configure_series_labels()
-                .label_font((FONT, 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()?;
+            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         Ok(())
     })
@@ -562,13 +560,7 @@ pub(crate) fn plan(p: &Plan<'_>) -> Result<String, String> {
                 }
             }
         }
-        chart
-            .configure_series_labels()
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
