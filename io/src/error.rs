@@ -90,9 +90,9 @@ pub enum IoError {
     OutputFolderNotEmpty { path: PathBuf, entries: usize },
     /// A well-formed file that does not fit the project it is read for (e.g. an image of the
     /// project without an entry); `file` names the file or project where the mismatch is seen.
+    #[error("{file}: {message}")]
+    Inconsistent { file: String, message: String },
     /// A figure of an HTML report could not be drawn (its id and the drawing's message).
     #[error("figure `{figure}`: {message}")]
     Plot { figure: String, message: String },
-    #[error("{file}: {message}")]
-    Inconsistent { file: String, message: String },
 }
