@@ -230,3 +230,89 @@ pub fn ins_residuals(net: &Network, estimate: &BoresightEstimate) -> Vec<InsResi
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix6, Vector3};
+    use orient_ba::models::network::Image;
+    use orient_ba::models::sensor_orientation::{Boresight, InsObservation, StripShiftEstimate};
+
+    /// A GPS/INS pose made from the image pose, the boresight, the offset and the strip shift
+    /// has a zero residual; moving the image centre by 0.1 m in X gives r_pos = (0.1, 0, 0) and
+    /// `|W r|` = 0.1 m / σ.
+    #[test]
+    fn ins_residuals_are_the_pose_residual_at_the_adjusted_values() {
+        let rot_cam_from_map = UnitQuaternion::from_euler_angles(3.1, 0.02, 0.7);
+        let rot_body_from_cam = UnitQuaternion::from_euler_angles(0.01, -0.02, 1.5);
+        let offset = Vector3::new(0.1, 0.2, 0.3);
+        let shift = [0.05, -0.02, 0.1];
+        let centre = Point3::new(10.0, 20.0, 300.0);
+        let rot_map_from_body = rot_cam_from_map.inverse() * rot_body_from_cam.inverse();
+        let pos = centre.coords - Vector3::from(shift) - rot_map_from_body * offset;
+        let sigma_m = 0.02;
+        let mut covariance = Matrix6::from_diagonal_element(1e-8);
+        for k in 0..3 {
+            covariance[(k, k)] = sigma_m * sigma_m;
+        }
+        let mut net = Network {
+            images: vec![Image {
+                name: "im0".into(),
+                camera: 0,
+                rot_cam_from_map,
+                centre_in_map: centre,
+            }],
+            ins_observations: vec![InsObservation {
+                image: 0,
+                strip: Some(1),
+                pose: InsPose {
+                    pos_ins_in_map: pos,
+                    rot_map_from_body,
+                    vel_in_map: Vector3::new(70.0, 0.0, 0.0),
+                    rate_in_body: Vector3::zeros(),
+                },
+                covariance,
+            }],
+            ..Network::default()
+        };
+        let estimate = BoresightEstimate {
+            boresight: Boresight {
+                rot_body_from_cam,
+                offset_in_body: offset,
+                time_offset: 0.0,
+                estimate_rotation: true,
+                estimate_offset: false,
+                estimate_time_offset: false,
+                rotation_prior: None,
+                offset_prior: None,
+                time_offset_prior: None,
+                estimate_strip_shifts: true,
+                strip_shift_prior_sigma: None,
+            },
+            sigma_rotation: None,
+            sigma_rotation_total: None,
+            sigma_offset: None,
+            sigma_time_offset: None,
+            correlation: nalgebra::DMatrix::zeros(0, 0),
+            names: Vec::new(),
+            warnings: Vec::new(),
+            io_correlation: Vec::new(),
+            strip_shifts: vec![StripShiftEstimate {
+                strip: 1,
+                shift,
+                sigma: None,
+            }],
+        };
+        let r = ins_residuals(&net, &estimate);
+        assert_eq!(r.len(), 1);
+        assert_eq!((r[0].image.as_str(), r[0].strip), ("im0", Some(1)));
+        for v in r[0].position_m.iter().chain(&r[0].attitude_rad) {
+            assert!(v.abs() < 1e-9, "{r:?}");
+        }
+        net.images[0].centre_in_map.x += 0.1;
+        let r = ins_residuals(&net, &estimate);
+        assert!((r[0].position_m[0] - 0.1).abs() < 1e-9);
+        assert!(r[0].position_m[1].abs() < 1e-9 && r[0].attitude_rad[2].abs() < 1e-9);
+        assert!((r[0].normalised - 0.1 / sigma_m).abs() < 1e-6);
+    }
+}
