@@ -1,6 +1,9 @@
 //! `orient ins`: KF-GINS configuration + IMU + GNSS files → forward filter (→ RTS smoother) →
-//! KF-GINS navigation result, SBET and SMRMSG, and a summary. The files are
-//! `orient_io::ins_processing`, the run `orient_ins::processing`.
+//! KF-GINS navigation result, SBET and SMRMSG, a summary and optionally the HTML report. The
+//! files are `orient_io::ins_processing` and `orient_io::html_report`, the run
+//! `orient_ins::processing`.
+
+use std::path::Path;
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
@@ -10,6 +13,9 @@ use orient_ins::Progress;
 use orient_io::ins_processing::{
     read_input_with_progress, write_solution_with_progress, InsPaths, InsSummary,
 };
+
+use orient_io::html_report::ins::ins_page;
+use orient_io::html_report::write_page;
 
 use crate::progress::Reporter;
 
@@ -47,14 +53,16 @@ pub fn gate_probability(text: &str) -> Result<f64, String> {
     }
 }
 
-/// Reads, processes and writes one run and prints its summary (`json`: as one JSON object);
-/// `gate`: the χ² gate probability instead of the configuration's.
+/// Reads, processes and writes one run (and the HTML report to `html`, rendered before the
+/// first file is written) and prints its summary (`json`: as one JSON object); `gate`: the χ²
+/// gate probability instead of the configuration's.
 pub fn run(
     paths: &InsPaths,
     options: &ProcessingOptions,
     week: u32,
     gate: Option<f64>,
     json: bool,
+    html: Option<&Path>,
 ) -> Result<()> {
     let mut reporter = Reporter::new("ins");
     let mut progress = |p: Progress<'_>| reporter.task(p);
@@ -71,8 +79,19 @@ pub fn run(
         &mut progress,
     )
     .with_context(|| format!("processing {}", input.imu_path.display()))?;
+    let page = match html {
+        Some(path) => {
+            let title = format!("orient ins: {}", paths.config.display());
+            Some((path, ins_page(&title, &input, &processed)?))
+        }
+        None => None,
+    };
     let files = write_solution_with_progress(&input, &processed, week, &mut progress)?;
     drop(reporter);
+    if let Some((path, page)) = page {
+        write_page(path, &page)?;
+        tracing::info!("wrote {}", path.display());
+    }
     let summary = InsSummary {
         input: &input,
         processed: &processed,

@@ -92,4 +92,7 @@ pub enum IoError {
     /// project without an entry); `file` names the file or project where the mismatch is seen.
     #[error("{file}: {message}")]
     Inconsistent { file: String, message: String },
+    /// A figure of an HTML report could not be drawn (its id and the drawing's message).
+    #[error("figure `{figure}`: {message}")]
+    Plot { figure: String, message: String },
 }
