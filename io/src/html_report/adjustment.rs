@@ -9,14 +9,13 @@
 //! ENU map); residuals in px (the camera's pixel pitch) and normalised by their a-priori σ.
 
 use orient_calib::adjustment_tables::{image_residuals, ins_residuals, InsResidual};
+use orient_ins::ARCSEC;
 
 use super::calibration::{calibration_sections, is_calibration};
 use super::plot::{self, round_down_125, BarSeries, Bars, Marker, Plan, PlanLayer};
 use super::{figure, rms, with_sigma, Page, Section, Table};
 use crate::output_dir::AdjustmentOutputs;
 use crate::IoError;
-
-const ARCSEC_PER_RAD: f64 = 180.0 / std::f64::consts::PI * 3600.0;
 
 /// Rows of the largest-residuals table.
 const LARGEST: usize = 15;
@@ -64,9 +63,9 @@ pub fn network_page(title: &str, out: &AdjustmentOutputs<'_>) -> Result<Page, Io
         (
             "solver".into(),
             format!(
-                "{:?} after {} iterations",
+                "{} after {} iterations",
                 result.summary.termination,
-                result.summary.iterations.len()
+                result.summary.num_iterations()
             ),
         ),
     ];
@@ -84,11 +83,7 @@ pub fn network_page(title: &str, out: &AdjustmentOutputs<'_>) -> Result<Page, Io
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             summary.push((
                 format!("boresight about cam {axis} (arcsec, relative to the mounting)"),
-                with_sigma(
-                    angles[k] * ARCSEC_PER_RAD,
-                    s_rot.map(|s| s[k] * ARCSEC_PER_RAD),
-                    1,
-                ),
+                with_sigma(angles[k] * ARCSEC, s_rot.map(|s| s[k] * ARCSEC), 1),
             ));
         }
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
@@ -319,7 +314,7 @@ fn gnss_ins_section(ins: &[InsResidual]) -> Result<Section, IoError> {
         .map(|k| per_strip(&|r: &InsResidual| 100.0 * r.position_m[k]))
         .collect();
     let att: Vec<Vec<f64>> = (0..3)
-        .map(|k| per_strip(&|r: &InsResidual| ARCSEC_PER_RAD * r.attitude_rad[k]))
+        .map(|k| per_strip(&|r: &InsResidual| ARCSEC * r.attitude_rad[k]))
         .collect();
     let figures = vec![
         figure(
@@ -434,9 +429,9 @@ fn largest_ins(ins: &[InsResidual]) -> Table {
                     ),
                     format!(
                         "{:+.1}, {:+.1}, {:+.1}",
-                        ARCSEC_PER_RAD * r.attitude_rad[0],
-                        ARCSEC_PER_RAD * r.attitude_rad[1],
-                        ARCSEC_PER_RAD * r.attitude_rad[2]
+                        ARCSEC * r.attitude_rad[0],
+                        ARCSEC * r.attitude_rad[1],
+                        ARCSEC * r.attitude_rad[2]
                     ),
                     format!("{:.2}", r.normalised),
                 ]

@@ -6,13 +6,12 @@
 use orient_ins::geodesy::LocalFrame;
 use orient_ins::integration::MeasurementKind;
 use orient_ins::processing::{gnss_outages, sensor_estimates, update_stats, Processed};
+use orient_ins::ARCSEC;
 
 use super::plot::{self, BarSeries, Bars, Curve, Curves, Marker, Plan, PlanLayer};
 use super::{figure, with_sigma, Page, Section, Table};
 use crate::ins_processing::{display_unit, InsInput};
 use crate::IoError;
-
-const ARCSEC_PER_RAD: f64 = 180.0 / std::f64::consts::PI * 3600.0;
 
 /// At most this many epochs are drawn (every n-th).
 const MAX_PLOTTED: usize = 3000;
@@ -104,9 +103,9 @@ pub fn ins_page(title: &str, input: &InsInput, processed: &Processed) -> Result<
             "final σ roll, pitch, heading (arcsec)".into(),
             format!(
                 "{:.1}, {:.1}, {:.1}",
-                rph[0] * ARCSEC_PER_RAD,
-                rph[1] * ARCSEC_PER_RAD,
-                rph[2] * ARCSEC_PER_RAD
+                rph[0] * ARCSEC,
+                rph[1] * ARCSEC,
+                rph[2] * ARCSEC
             ),
         ));
     }
@@ -162,7 +161,7 @@ pub fn ins_page(title: &str, input: &InsInput, processed: &Processed) -> Result<
         .map(|k| {
             drawn
                 .iter()
-                .map(|e| e.sigma_roll_pitch_heading()[k] * ARCSEC_PER_RAD)
+                .map(|e| e.sigma_roll_pitch_heading()[k] * ARCSEC)
                 .collect()
         })
         .collect();
