@@ -204,6 +204,23 @@ fn pm(value: f64, sigma: Option<f64>, scale: f64, digits: usize) -> String {
     }
 }
 
+/// Three report rows `name value ± σ` of a 3-vector (σ `None`: fixed).
+fn axis_rows(
+    s: &mut String,
+    names: [&str; 3],
+    value: [f64; 3],
+    sigma: Option<[f64; 3]>,
+    digits: usize,
+) {
+    for (a, name) in names.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "    {name:<12} {}",
+            pm(value[a], sigma.map(|v| v[a]), 1.0, digits)
+        );
+    }
+}
+
 impl SystemCalibrationDocument {
     /// The system-calibration section: boresight angles about the camera axes relative to the
     /// mounting (″), the offset of the projection centre from the IMU in the body frame (m),
@@ -227,34 +244,24 @@ impl SystemCalibrationDocument {
             s,
             "  boresight angles about the camera axes, relative to the mounting (″):"
         );
-        for (a, name) in ["δ (cam x)", "δ (cam y)", "δ (cam z)"].iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "    {name:<12} {}",
-                pm(
-                    self.boresight_arcsec[a],
-                    self.boresight_arcsec_sigma.map(|v| v[a]),
-                    1.0,
-                    2
-                )
-            );
-        }
+        axis_rows(
+            &mut s,
+            ["δ (cam x)", "δ (cam y)", "δ (cam z)"],
+            self.boresight_arcsec,
+            self.boresight_arcsec_sigma,
+            2,
+        );
         let _ = writeln!(
             s,
             "  offset (lever arm) of the projection centre from the IMU, body axes (m):"
         );
-        for (a, name) in ["x forward", "y right", "z down"].iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "    {name:<12} {}",
-                pm(
-                    self.lever_arm_m[a],
-                    self.lever_arm_m_sigma.map(|v| v[a]),
-                    1.0,
-                    4
-                )
-            );
-        }
+        axis_rows(
+            &mut s,
+            ["x forward", "y right", "z down"],
+            self.lever_arm_m,
+            self.lever_arm_m_sigma,
+            4,
+        );
         let _ = writeln!(
             s,
             "  time offset (t_ins = t_camera + dt, ms): {}",

@@ -164,6 +164,30 @@ fn frame_chart<'a, 'b>(
     Ok(chart)
 }
 
+/// A chart titled `title` on the ranges `x`, `y` with labelled axes `(x_desc, y_desc)` and a
+/// grid of the major ticks.
+fn axes_chart<'a, 'b>(
+    root: &'a Area<'b>,
+    title: &str,
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    (x_desc, y_desc): (&str, &str),
+) -> Result<Chart2d<'a, 'b>, Box<dyn std::error::Error>> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, (FONT, 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 13))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    Ok(chart)
+}
+
 /// A chart on f64 axes.
 type Chart2d<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -236,19 +260,7 @@ pub(crate) fn curves(c: &Curves<'_>) -> Result<String, String> {
     // Room for the legend above the curves.
     y1 += 0.25 * (y1 - y0);
     render(c.size, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(c.title, (FONT, 18))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(c.x_desc)
-            .y_desc(c.y_desc)
-            .label_style((FONT, 13))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()?;
+        let mut chart = axes_chart(root, c.title, (x0..x1, y0..y1), (c.x_desc, c.y_desc))?;
         let grey = RGBColor(200, 200, 200);
         for (k, &(a, b)) in c.shaded.iter().enumerate() {
             let s = chart.draw_series(std::iter::once(Rectangle::new(
@@ -503,19 +515,7 @@ pub(crate) fn plan(p: &Plan<'_>) -> Result<String, String> {
     (x0, x1) = (cx - 0.5 * per_px * pw, cx + 0.5 * per_px * pw);
     (y0, y1) = (cy - 0.5 * per_px * ph, cy + 0.5 * per_px * ph);
     render(p.size, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(p.title, (FONT, 18))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(p.x_desc)
-            .y_desc(p.y_desc)
-            .label_style((FONT, 13))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()?;
+        let mut chart = axes_chart(root, p.title, (x0..x1, y0..y1), (p.x_desc, p.y_desc))?;
         for (k, layer) in p.layers.iter().enumerate() {
             let col = colour(k);
             let pts = layer.points.iter().map(|q| (q[0], q[1]));
