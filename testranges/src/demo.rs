@@ -231,11 +231,12 @@ fn calibration_table(
     for (k, name) in [(io::C, "c"), (io::XP, "xp"), (io::YP, "yp")] {
         row(name, "mm", mission.iop[k], camera.iop[k], camera_sigma[k]);
     }
-    // Angles: the misalignment about the cam axes from the nominal mounting.
+    // Angles: the misalignment δ about the cam axes from the nominal mounting (a rotation
+    // vector, not ω φ κ).
     let e = boresight_error(mission, &est.boresight);
     let truth_angles = mission.spec.boresight_misalignment;
     let sr = est.sigma_rotation_total;
-    for (k, name) in ["boresight ω", "boresight φ", "boresight κ"]
+    for (k, name) in ["boresight δx", "boresight δy", "boresight δz"]
         .into_iter()
         .enumerate()
     {
