@@ -141,6 +141,7 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
             crs: loaded.crs.as_ref(),
             image_size_px: loaded.image_size_px,
             formats: req.output.formats(),
+            document: &document,
             json: &value,
             report: &text,
         },

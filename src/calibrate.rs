@@ -187,6 +187,7 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
             crs: None,
             image_size_px: Some(frame_camera(&calibration)?.image_size_px),
             formats: args.output.formats(),
+            document: &document.adjustment,
             json: &value,
             report: &text,
         },

@@ -81,7 +81,10 @@ pub struct AdjustmentOutputs<'a> {
     /// The image size of camera 0 (px), needed by the OpenCV, COLMAP and Metashape files.
     pub image_size_px: Option<[u32; 2]>,
     pub formats: FormatChoice,
-    /// The command's JSON document and text report.
+    /// The adjustment's result document (the summary of the `--html` page is rendered from
+    /// it, as the text report is), the command's JSON document (for `calibrate` a superset)
+    /// and text report.
+    pub document: &'a crate::adjustment_document::AdjustmentDocument,
     pub json: &'a serde_json::Value,
     pub report: &'a str,
 }

@@ -11,7 +11,7 @@
 use orient_calib::adjustment_tables::{image_residuals, ins_residuals, InsResidual};
 use orient_ins::ARCSEC;
 
-use super::calibration::{calibration_sections, is_calibration};
+use super::calibration::{calibration_sections, io_rows, is_calibration};
 use super::plot::{self, round_down_125, BarSeries, Bars, Marker, Plan, PlanLayer};
 use super::{figure, rms, with_sigma, Page, Section, Table};
 use crate::output_dir::AdjustmentOutputs;
@@ -22,76 +22,67 @@ const LARGEST: usize = 15;
 
 /// The page of the adjusted network of `out` (module doc).
 pub fn network_page(title: &str, out: &AdjustmentOutputs<'_>) -> Result<Page, IoError> {
-    let (net, result) = (out.network, out.result);
+    let (net, result, d) = (out.network, out.result, out.document);
     let residuals = image_residuals(net, result);
     let mut summary = vec![
-        ("σ0 (unitless)".to_string(), format!("{:.4}", result.sigma0)),
+        ("σ0 (unitless)".to_string(), format!("{:.4}", d.sigma0)),
         (
             "σ0 of the image / control observations".into(),
             format!(
                 "{:.4} / {}",
-                result.sigma0_image,
-                result
-                    .sigma0_control
-                    .map_or("–".into(), |s| format!("{s:.4}"))
+                d.sigma0_image,
+                d.sigma0_control.map_or("–".into(), |s| format!("{s:.4}"))
             ),
         ),
         (
             "observations, unknowns, redundancy".into(),
             format!(
                 "{}, {}, {}",
-                result.num_observations, result.num_unknowns, result.redundancy
+                d.num_observations, d.num_unknowns, d.redundancy
             ),
         ),
         (
             "images, object points, image observations".into(),
             format!(
                 "{}, {}, {}",
-                net.images.len(),
-                net.points.len(),
-                net.observations.len()
+                d.num_images, d.num_points, d.num_image_observations
             ),
         ),
         (
             "image residual RMS x / y (px)".into(),
-            format!(
-                "{:.3} / {:.3}",
-                rms(residuals.iter().map(|r| r.v_px[0])),
-                rms(residuals.iter().map(|r| r.v_px[1]))
-            ),
+            format!("{:.3} / {:.3}", d.image_rms_px[0], d.image_rms_px[1]),
         ),
         (
             "solver".into(),
             format!(
                 "{} after {} iterations",
-                result.summary.termination,
-                result.summary.num_iterations()
+                d.termination_message, d.iterations
             ),
         ),
     ];
     let calibration = if is_calibration(result) {
-        let (rows, sections) = calibration_sections(net, result, out.image_size_px)?;
-        summary.extend(rows);
-        sections
+        summary.extend(d.cameras.first().map(io_rows).unwrap_or_default());
+        calibration_sections(net, result, out.image_size_px)?
     } else {
         Vec::new()
     };
-    if let Some(system) = out.system {
-        let e = &system.estimate;
-        let angles = system.angles();
-        let s_rot = e.sigma_rotation;
+    if let Some(system) = &d.system {
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             summary.push((
                 format!("boresight about cam {axis} (arcsec, relative to the mounting)"),
-                with_sigma(angles[k] * ARCSEC, s_rot.map(|s| s[k] * ARCSEC), 1),
+                with_sigma(
+                    system.boresight_arcsec[k],
+                    system.boresight_arcsec_sigma.map(|s| s[k]),
+                    1,
+                ),
             ));
         }
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             summary.push((
                 format!("offset in body {axis} (m)"),
                 with_sigma(
-                    e.boresight.offset_in_body[k],
-                    e.sigma_offset.map(|s| s[k]),
+                    system.lever_arm_m[k],
+                    system.lever_arm_m_sigma.map(|s| s[k]),
                     4,
                 ),
             ));
@@ -99,8 +90,8 @@ pub fn network_page(title: &str, out: &AdjustmentOutputs<'_>) -> Result<Page, Io
         summary.push((
             "time offset t_ins − t_camera (ms)".into(),
             with_sigma(
-                1e3 * e.boresight.time_offset,
-                e.sigma_time_offset.map(|s| 1e3 * s),
+                1e3 * system.time_offset_s,
+                system.time_offset_s_sigma.map(|s| 1e3 * s),
                 2,
             ),
         ));

@@ -14,6 +14,7 @@ use orient_calib::distortion_curves::camera_distortion_curves;
 
 use super::plot::{self, round_down_125, Curve, Curves, FrameVectors};
 use super::{figure, with_sigma, Section};
+use crate::adjustment_document::CameraDocument;
 use crate::IoError;
 
 /// `(quantity, value)` rows of a page's summary table.
@@ -45,22 +46,11 @@ fn frame_mm(net: &Network, image_size_px: Option<[u32; 2]>) -> [f64; 2] {
     }
 }
 
-/// The summary rows (IO ± σ of camera 0) and the calibration sections.
-pub fn calibration_sections(
-    net: &Network,
-    result: &AdjustmentResult,
-    image_size_px: Option<[u32; 2]>,
-) -> Result<(SummaryRows, Vec<Section>), IoError> {
-    let Some(camera) = net.cameras.first() else {
-        return Ok((Vec::new(), Vec::new()));
-    };
-    let sigma = result
-        .camera_sigma
-        .first()
-        .copied()
-        .unwrap_or([None; io::SIZE]);
-    let summary: SummaryRows = (0..io::SIZE)
-        .filter(|&p| sigma[p].is_some() || camera.iop[p] != 0.0)
+/// The summary rows of a camera: each IO parameter estimated or non-zero, ± σ.
+pub fn io_rows(camera: &CameraDocument) -> SummaryRows {
+    let (value, sigma) = (camera.io.0, camera.sigma.0);
+    (0..io::SIZE)
+        .filter(|&p| sigma[p].is_some() || value[p] != 0.0)
         .map(|p| {
             let unit = match io::UNITS[p] {
                 "" => String::new(),
@@ -69,15 +59,26 @@ pub fn calibration_sections(
             (
                 format!("camera `{}` {}{unit}", camera.name, io::NAMES[p]),
                 match p {
-                    io::C | io::XP | io::YP => with_sigma(camera.iop[p], sigma[p], 4),
+                    io::C | io::XP | io::YP => with_sigma(value[p], sigma[p], 4),
                     _ => match sigma[p] {
-                        Some(s) => format!("{:.4e} ± {s:.2e}", camera.iop[p]),
-                        None => format!("{:.4e} (fixed)", camera.iop[p]),
+                        Some(s) => format!("{:.4e} ± {s:.2e}", value[p]),
+                        None => format!("{:.4e} (fixed)", value[p]),
                     },
                 },
             )
         })
-        .collect();
+        .collect()
+}
+
+/// The calibration sections of camera 0.
+pub fn calibration_sections(
+    net: &Network,
+    result: &AdjustmentResult,
+    image_size_px: Option<[u32; 2]>,
+) -> Result<Vec<Section>, IoError> {
+    let Some(camera) = net.cameras.first() else {
+        return Ok(Vec::new());
+    };
     let frame = frame_mm(net, image_size_px);
     let [w, h] = frame;
     let pitch = camera.pixel_mm;
@@ -258,5 +259,5 @@ pub fn calibration_sections(
         compact: true,
         ..Section::default()
     });
-    Ok((summary, sections))
+    Ok(sections)
 }
