@@ -314,6 +314,39 @@ fn every_report_renders_in_headless_chromium() {
             "gnss-ins-attitude",
         ],
     );
+
+    // Real data: the rover's MEMS IMU and RTK positions, and the sxb aerial block.
+    if let Some(config) = shared_data("rover-utias/config.yaml") {
+        let rover_html = dir.join("rover.html");
+        ok(&orient(&[
+            "ins",
+            "--config",
+            &s(&config),
+            "--smooth",
+            "--out",
+            &s(&dir.join("rover")),
+            "--html",
+            &s(&rover_html),
+        ]));
+        assert_renders(
+            &chromium,
+            &rover_html,
+            &dir,
+            5,
+            &["trajectory", "sigma-position", "sigma-attitude"],
+        );
+    }
+    if let Some(xml) = shared_data("dbat/script/sxb/sxb.xml") {
+        let sxb_html = dir.join("sxb.html");
+        ok(&orient(&["adjust", &s(&xml), "--html", &s(&sxb_html)]));
+        assert_renders(
+            &chromium,
+            &sxb_html,
+            &dir,
+            3,
+            &["plan", "residuals-per-image"],
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -169,6 +169,19 @@ impl CsvTable {
             .ok_or_else(|| parse_error(&self.file, line, columns[0], "empty".to_string()))
     }
 
+    /// Field `column` of a record: an unsigned integer id.
+    pub fn id(&self, line: usize, row: &[String], column: &str) -> Result<u64, IoError> {
+        let k = self
+            .header
+            .iter()
+            .position(|h| h == column)
+            .ok_or_else(|| parse_error(&self.file, 1, column, "no such column".to_string()))?;
+        self.text(row, k)
+            .trim()
+            .parse::<u64>()
+            .map_err(|e| parse_error(&self.file, line, column, e.to_string()))
+    }
+
     /// Field `k` as text.
     pub fn text<'a>(&self, row: &'a [String], k: usize) -> &'a str {
         row.get(k).map_or("", String::as_str)

@@ -111,10 +111,7 @@ pub fn read_points_csv(path: &Path) -> Result<Vec<AdjustedPoint>, IoError> {
     let mut out = Vec::new();
     for (line, row) in &t.rows {
         let line = *line;
-        let id = t
-            .text(row, 0)
-            .parse::<u64>()
-            .map_err(|e| parse_error(&t.file, line, "id", e.to_string()))?;
+        let id = t.id(line, row, "id")?;
         out.push(AdjustedPoint {
             id,
             kind: point_kind(&t.file, line, t.text(row, 1))?,

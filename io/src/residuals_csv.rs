@@ -11,7 +11,6 @@ use std::path::Path;
 use orient_calib::adjustment_tables::ImageResidual;
 
 use crate::csv_table::{csv_document, number, read_csv_table};
-use crate::text::parse_error;
 use crate::{write_atomically, IoError};
 
 /// The columns.
@@ -64,10 +63,7 @@ pub fn read_residuals_csv(path: &Path) -> Result<Vec<ImageResidual>, IoError> {
     let mut out = Vec::new();
     for (line, row) in &t.rows {
         let line = *line;
-        let point = t
-            .text(row, 1)
-            .parse::<u64>()
-            .map_err(|e| parse_error(&t.file, line, "point", e.to_string()))?;
+        let point = t.id(line, row, "point")?;
         out.push(ImageResidual {
             image: t.text(row, 0).to_string(),
             point,
