@@ -14,6 +14,7 @@ use clap::{Args, ValueEnum};
 use orient_calib::project::{
     adjust_project_with_progress, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
 };
+use orient_calib::snooping::{SnoopOptions, SnoopTest};
 use orient_ins::crs::Crs;
 use orient_io::adjustment_document::AdjustmentDocument;
 use orient_io::ins_poses::resolve_mounting;
@@ -42,6 +43,22 @@ pub struct AdjustArgs {
     /// constraints on all object points (control coordinates as approximations only).
     #[arg(long, default_value = "control")]
     datum: DatumArg,
+    /// Data snooping (Baarda): reject the observation with the largest normalised residual
+    /// |w| while it fails the w-test, one per round, and adjust again; the rejected ones are
+    /// listed with w, redundancy number and MDB (docs/reliability.md).
+    #[arg(long)]
+    snoop: bool,
+    /// The test of --snoop: `tau` (Pope: the a-posteriori σ0, for σ right up to a common
+    /// factor) or `w` (Baarda: the observations' σ as given).
+    #[arg(long, value_enum, default_value_t = SnoopTestArg::Tau, requires = "snoop")]
+    snoop_test: SnoopTestArg,
+    /// Significance of the test of --snoop (two-sided; 0.001: critical |w| 3.29).
+    #[arg(long, value_name = "A", default_value_t = SnoopOptions::default().alpha,
+          value_parser = probability, requires = "snoop")]
+    alpha: f64,
+    /// Most observations --snoop may reject (default: 10 % of the testable ones).
+    #[arg(long, value_name = "N", requires = "snoop")]
+    max_rejections: Option<usize>,
     /// Worker threads (0 = all cores).
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -70,6 +87,13 @@ pub struct AdjustArgs {
     output: OutputArgs,
 }
 
+/// `--snoop-test`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum SnoopTestArg {
+    Tau,
+    W,
+}
+
 /// `--datum`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum DatumArg {
@@ -91,6 +115,15 @@ impl AdjustArgs {
             } else {
                 CheckPointMode::Intersected
             },
+            snoop: self.snoop.then_some(SnoopOptions {
+                test: match self.snoop_test {
+                    SnoopTestArg::Tau => SnoopTest::Tau,
+                    SnoopTestArg::W => SnoopTest::W,
+                },
+                alpha: self.alpha,
+                max_rejections: self.max_rejections,
+                ..SnoopOptions::default()
+            }),
             ..ProjectOptions::default()
         };
         options.solver.num_threads = self.threads;
@@ -119,22 +152,15 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
         .with_context(|| path.display().to_string())?;
     drop(reporter);
     let seconds = start.elapsed().as_secs_f64();
-    let (net, result) = (&adjusted.network, &adjusted.result);
+    let result = &adjusted.result;
     let points_in_crs = loaded.crs.as_ref().map(|u| u.document(&adjusted.points));
     let document = AdjustmentDocument::new(&loaded.title, &adjusted, points_in_crs, seconds);
     let text = document.text();
     let value = serde_json::to_value(&document)?;
-    // Reports are written only now, after everything succeeded.
-    if let Some(p) = &req.report {
-        orient_io::write_atomically(p, text.as_bytes())?;
-    }
-    if let Some(p) = &req.save_json {
-        orient_io::write_atomically(p, format!("{value}\n").as_bytes())?;
-    }
-    req.output.write(
-        &loaded.title,
-        &AdjustmentOutputs {
-            network: net,
+    let unusable = crate::outcome::unusable(&result.summary.termination, req.output.write_anyway);
+    if unusable.is_none() || req.output.write_anyway {
+        let outputs = AdjustmentOutputs {
+            network: &adjusted.network,
             result,
             labelled: &adjusted.points,
             system: adjusted.system.as_ref(),
@@ -144,14 +170,30 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
             document: &document,
             json: &value,
             report: &text,
-        },
-    )?;
+        };
+        write_results(req, &loaded.title, &outputs)?;
+    }
     if req.json {
         println!("{value}");
     } else {
         print!("{text}");
     }
-    Ok(())
+    match unusable {
+        Some(u) => Err(u.into()),
+        None => Ok(()),
+    }
+}
+
+/// Writes `--report`, `--save-json`, `--out` and `--html`: only after everything succeeded
+/// (or with `--write-anyway`).
+fn write_results(req: &AdjustArgs, title: &str, outputs: &AdjustmentOutputs<'_>) -> Result<()> {
+    if let Some(p) = &req.report {
+        orient_io::write_atomically(p, outputs.report.as_bytes())?;
+    }
+    if let Some(p) = &req.save_json {
+        orient_io::write_atomically(p, format!("{}\n", outputs.json).as_bytes())?;
+    }
+    req.output.write(title, outputs)
 }
 
 /// Reads the project: a DBAT script (`.xml`, with GNSS/INS input and user CRS) or a
@@ -251,4 +293,13 @@ fn load(req: &AdjustArgs) -> Result<Loaded> {
 /// `--control-crs`: `enu`, `geodetic`, `ecef` or `utm:ZONE[N|S]`.
 fn control_crs(text: &str) -> Result<Crs, String> {
     text.parse::<Crs>().map_err(|e| e.to_string())
+}
+
+/// `--alpha`: a probability in (0, 0.5).
+fn probability(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(p) if p > 0.0 && p < 0.5 => Ok(p),
+        Ok(p) => Err(format!("must be in (0, 0.5), got {p}")),
+        Err(e) => Err(e.to_string()),
+    }
 }

@@ -16,6 +16,7 @@ use clap::{Args, ValueEnum};
 use orient_ba::models::camera::io;
 use orient_calib::calibration_output::{frame_camera, opencv_export};
 use orient_calib::image_calibration::{calibrate_from_detections, Datum, ImageCalibrationOptions};
+use orient_calib::model_conversion::{OpenCvCamera, Refit};
 use orient_calib::targets::{detect_targets, DetectOptions, Detections, GreyImage, RejectReason};
 use orient_io::calibration_json::CalibrationJson;
 use orient_io::output_dir::AdjustmentOutputs;
@@ -174,12 +175,12 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     );
     let text = document.text();
     let value = serde_json::to_value(&document)?;
-    // Files only now, after everything succeeded; the folder first (it renders every file
-    // before writing one, so a format that cannot be written leaves nothing behind).
-    let title = format!("orient calibrate: {range_name}");
-    args.output.write(
-        &title,
-        &AdjustmentOutputs {
+    let unusable = crate::outcome::unusable(
+        &calibration.result.summary.termination,
+        args.output.write_anyway,
+    );
+    if unusable.is_none() || args.output.write_anyway {
+        let outputs = AdjustmentOutputs {
             network: &calibration.network,
             result: &calibration.result,
             labelled: &[],
@@ -190,10 +191,32 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
             document: &document.adjustment,
             json: &value,
             report: &text,
-        },
-    )?;
+        };
+        write_results(args, &outputs, refit)?;
+    }
+    if args.json {
+        println!("{value}");
+    } else {
+        print!("{text}");
+    }
+    match unusable {
+        Some(u) => Err(u.into()),
+        None => Ok(()),
+    }
+}
+
+/// Writes `--out`, `--html`, `--report` and `--opencv-yaml`: only after every step succeeded
+/// (or with `--write-anyway`). The folder first: it renders every file before writing one, so a
+/// format that cannot be written leaves nothing behind.
+fn write_results(
+    args: &CalibrateArgs,
+    outputs: &AdjustmentOutputs<'_>,
+    refit: Option<&Refit<OpenCvCamera>>,
+) -> Result<()> {
+    let title = format!("orient calibrate: {}", args.range.display());
+    args.output.write(&title, outputs)?;
     if let Some(path) = &args.report {
-        orient_io::write_atomically(path, text.as_bytes())?;
+        orient_io::write_atomically(path, outputs.report.as_bytes())?;
     }
     if let (Some(path), Some(r)) = (&args.opencv_yaml, refit) {
         orient_io::interchange::opencv_yaml::write_opencv_yaml(path, &r.camera)?;
@@ -203,11 +226,6 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
             r.residual.rms_px,
             r.residual.max_px
         );
-    }
-    if args.json {
-        println!("{value}");
-    } else {
-        print!("{text}");
     }
     Ok(())
 }

@@ -20,6 +20,7 @@ mod demo;
 mod georef;
 mod gnss_ins_args;
 mod ins;
+mod outcome;
 mod output_args;
 mod progress;
 mod simulate;
@@ -191,9 +192,14 @@ enum Command {
         file: PathBuf,
         #[command(flatten)]
         solver: SolverArgs,
-        /// Write the adjusted problem to this BAL file.
+        /// Write the adjusted problem to this BAL file (only after a convergence, unless
+        /// --write-anyway).
         #[arg(long, value_name = "FILE")]
         output: Option<PathBuf>,
+        /// Write --output even when the solve ends in NO_CONVERGENCE or FAILURE (the exit
+        /// code is still 3 or 4: docs/exit-codes.md).
+        #[arg(long)]
+        write_anyway: bool,
     },
 }
 
@@ -267,7 +273,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            outcome::exit_code(&e)
         }
     }
 }
@@ -298,6 +304,9 @@ fn run(cli: Cli) -> Result<()> {
                     "image residual RMS {rms:.4} px (simulated noise σ = {} px)",
                     scene.noise_px
                 );
+            }
+            if let Some(u) = outcome::unusable(&summary.termination, false) {
+                return Err(u.into());
             }
         }
         Command::Adjust(args) => adjust::run(&args, start)?,
@@ -360,17 +369,21 @@ fn run(cli: Cli) -> Result<()> {
             file,
             solver,
             output,
+            write_anyway,
         } => {
             let mut problem = orient_io::bal::read_bal(&file)?;
             let summary = solve_bal("bal", &mut problem, &solver, start)?;
-            if let Some(out) = output {
+            let unusable = outcome::unusable(&summary.termination, write_anyway);
+            if let Some(out) = output.filter(|_| unusable.is_none() || write_anyway) {
                 orient_io::bal::write_bal(&out, &problem)
                     .with_context(|| format!("writing {}", out.display()))?;
                 if !solver.json {
                     println!("adjusted problem written to {}", out.display());
                 }
             }
-            let _ = summary;
+            if let Some(u) = unusable {
+                return Err(u.into());
+            }
         }
     }
     Ok(())

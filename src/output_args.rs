@@ -33,6 +33,11 @@ pub struct OutputArgs {
     /// into that folder. See docs/outputs.md.
     #[arg(long, value_name = "FILE")]
     pub html: Option<PathBuf>,
+    /// Write the result files (--out, --html, --report, --save-json, --opencv-yaml) even when
+    /// the adjustment ends in NO_CONVERGENCE or FAILURE; the exit code is still 3 or 4
+    /// (docs/exit-codes.md).
+    #[arg(long)]
+    pub write_anyway: bool,
 }
 
 /// `--calibration-format`.

@@ -112,3 +112,41 @@ fn camcal_model_3_matches_dbat() {
         );
     }
 }
+
+/// Baarda's redundancy numbers of camcal, from the sparse cofactor blocks (Schur complement and
+/// point blocks): they sum to the redundancy, and they and the MDBs equal those of the dense
+/// inverse of the full normal matrix.
+#[test]
+fn camcal_redundancy_numbers_sum_to_the_redundancy_and_match_a_dense_inverse() {
+    let Some((net, result)) = calibrate(true) else {
+        return;
+    };
+    let total: f64 = result
+        .reliability
+        .iter()
+        .map(|c| c.figures.redundancy)
+        .sum();
+    println!("Σ r = {total:.12} (redundancy {})", result.redundancy);
+    assert_eq!(result.reliability.len(), result.num_observations);
+    assert!(
+        (total - result.redundancy as f64).abs() < 1e-9 * result.redundancy as f64,
+        "Σ r = {total}"
+    );
+    let (problem, _) = net.build().unwrap();
+    let (normal, index) = orient_ba::dense_normal_matrix(&problem).unwrap();
+    let dense = orient_ba::Covariance::from_dense(&normal.try_inverse().unwrap(), &index);
+    let (alpha, power) = orient_ba::models::network::RELIABILITY_DELTA0;
+    let delta0 = orient_ba::reliability::non_centrality(alpha, power);
+    let reference = orient_ba::reliability::reliability(&problem, &dense, delta0).unwrap();
+    let mut worst = (0.0f64, 0.0f64);
+    for (ours, dense) in result.reliability.iter().zip(&reference) {
+        let o = &ours.figures;
+        worst.0 = worst.0.max((o.redundancy - dense.redundancy).abs());
+        worst.1 = worst.1.max((o.mdb - dense.mdb).abs() / dense.mdb);
+    }
+    println!(
+        "max |Δr| {:.2e}, max relative ΔMDB {:.2e}",
+        worst.0, worst.1
+    );
+    assert!(worst.0 < 1e-9 && worst.1 < 1e-8, "{worst:?}");
+}

@@ -27,6 +27,9 @@ pub struct Covariance {
     reduced_index: BTreeMap<BlockId, (usize, usize)>,
     /// Eliminated block → its row-major `t × t` cofactor.
     eliminated: BTreeMap<BlockId, DMatrix<f64>>,
+    /// (eliminated block, reduced block observing it) → their cross cofactor (rows of the
+    /// eliminated block); filled by [`covariance_with_cross`] only.
+    eliminated_cross: BTreeMap<(BlockId, BlockId), DMatrix<f64>>,
 }
 
 impl Covariance {
@@ -36,6 +39,23 @@ impl Covariance {
             return Some(m.clone());
         }
         self.cross(id, id)
+    }
+
+    /// The cofactor between any two estimated blocks (rows of `a`, columns of `b`): two free
+    /// blocks, an eliminated block with itself, or — after [`covariance_with_cross`] — an
+    /// eliminated block and a free block observing it. `None` when not available (a fixed
+    /// block, two different eliminated blocks, a cross block that was not computed).
+    pub fn pair(&self, a: BlockId, b: BlockId) -> Option<DMatrix<f64>> {
+        if a == b {
+            return self.block(a);
+        }
+        if let Some(m) = self.eliminated_cross.get(&(a, b)) {
+            return Some(m.clone());
+        }
+        if let Some(m) = self.eliminated_cross.get(&(b, a)) {
+            return Some(m.transpose());
+        }
+        self.cross(a, b)
     }
 
     /// The cross cofactor between two free blocks (rows of `a`, columns of `b`).
@@ -52,6 +72,17 @@ impl Covariance {
 /// [`BaError::RankDeficient`] when the normal equations are singular (a datum defect or
 /// parameters the observations do not determine).
 pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
+    covariance_of(problem, false)
+}
+
+/// [`covariance`] with the cross cofactors of every eliminated block and the free blocks that
+/// observe it (`Q_ec = −Σ_j Y_j Q_{c_j c}`, `Y_j = V⁻¹W_jᵀ`), as the redundancy numbers need
+/// them ([`crate::reliability`]); costs one `te × t_c` block per observing pair.
+pub fn covariance_with_cross(problem: &Problem) -> Result<Covariance, BaError> {
+    covariance_of(problem, true)
+}
+
+fn covariance_of(problem: &Problem, with_cross: bool) -> Result<Covariance, BaError> {
     let mut engine = Engine::new(problem, LinearSolverType::DenseSchur, usize::MAX)?;
     engine
         .linearize()
@@ -81,6 +112,7 @@ pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
         reduced[j * n..(j + 1) * n].copy_from_slice(&column);
     }
     let mut eliminated = BTreeMap::new();
+    let mut eliminated_cross = BTreeMap::new();
     let mut buf = vec![0.0; crate::engine::schur::MAX_ELIMINATED_TANGENT.pow(2)];
     for (k, &bi) in layout.eliminated_blocks.iter().enumerate() {
         let b = &layout.blocks[bi];
@@ -93,6 +125,16 @@ pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
             BlockId(bi),
             DMatrix::from_fn(t, t, |i, j| buf[i * t + j] * s[i] * s[j]),
         );
+        if with_cross {
+            for (cb, m) in engine.schur.eliminated_cross(layout, k, &reduced) {
+                let c = &layout.blocks[cb];
+                let sc = &engine.scale[c.tangent_offset..c.tangent_offset + c.tangent];
+                eliminated_cross.insert(
+                    (BlockId(bi), BlockId(cb)),
+                    DMatrix::from_fn(t, c.tangent, |i, j| m[i * c.tangent + j] * s[i] * sc[j]),
+                );
+            }
+        }
     }
     // Undo the Jacobi scaling: Q = diag(s) Q̃ diag(s).
     let scale = &engine.scale[..n];
@@ -113,6 +155,7 @@ pub fn covariance(problem: &Problem) -> Result<Covariance, BaError> {
         n,
         reduced_index,
         eliminated,
+        eliminated_cross,
     })
 }
 
@@ -250,6 +293,7 @@ impl Covariance {
             n,
             reduced_index: index.iter().map(|&(id, o, t)| (id, (o, t))).collect(),
             eliminated: BTreeMap::new(),
+            eliminated_cross: BTreeMap::new(),
         }
     }
 }

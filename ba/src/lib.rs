@@ -28,6 +28,7 @@ pub mod manifold;
 pub mod models;
 pub mod options;
 pub mod problem;
+pub mod reliability;
 pub mod residual;
 pub mod summary;
 
@@ -35,7 +36,8 @@ mod engine;
 mod solver;
 
 pub use covariance::{
-    constrained_cofactor, covariance, dense_normal_matrix, Covariance, DenseIndex,
+    constrained_cofactor, covariance, covariance_with_cross, dense_normal_matrix, Covariance,
+    DenseIndex,
 };
 pub use engine::Engine;
 pub use error::{BaError, EvalError};
@@ -46,4 +48,4 @@ pub use options::{LinearSolverType, Options};
 pub use problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock, ResidualId};
 pub use residual::{JacobianSlots, Residual, MAX_BLOCKS_PER_RESIDUAL};
 pub use solver::{solve, solve_with_callback};
-pub use summary::{GroupCost, IterationSummary, Summary, TerminationReason, Timings};
+pub use summary::{GroupCost, IterationSummary, Outcome, Summary, TerminationReason, Timings};

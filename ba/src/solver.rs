@@ -17,6 +17,12 @@
 //! trust-region floor, parameter tolerance `|x⁺ − x| ≤ ε_p(|x| + ε_p)`, function tolerance
 //! `|F(x) − F(x⁺)| ≤ ε_f F(x)` (the candidate is then not taken), and after an accepted step the
 //! gradient tolerance `max|x − (x ⊞ −g)| ≤ ε_g`.
+//!
+//! Two outcomes that look like convergence are failures: the parameter tolerance met by a step
+//! whose model decrease is still more than 0.1 % of the cost and more than rounding (false
+//! convergence, see [`FALSE_CONVERGENCE_DECREASE`], [`NEGLIGIBLE_SQUARED_RESIDUAL`]), a final cost that is not finite, and a convergence with estimated
+//! parameters that no residual constrains (a zero Jacobian column). A problem whose
+//! Jacobian is zero at the start (no residual sees the unknowns) fails at once.
 
 use std::time::Instant;
 
@@ -25,6 +31,16 @@ use crate::error::BaError;
 use crate::options::Options;
 use crate::problem::Problem;
 use crate::summary::{GroupCost, IterationSummary, Summary, TerminationReason, Timings};
+
+/// A step below the parameter tolerance whose Gauss–Newton model still predicts a decrease of
+/// more than this fraction of the cost is a false convergence (a failure): the tolerance is
+/// relative to `|x|`, which one parameter orders of magnitude off (a point at 1e20) inflates
+/// until every real step looks negligible.
+const FALSE_CONVERGENCE_DECREASE: f64 = 1e-3;
+
+/// A predicted decrease below this mean squared whitened residual (residuals of 1e-6 σ) is
+/// no decrease at all: a problem solved to rounding is not a false convergence.
+const NEGLIGIBLE_SQUARED_RESIDUAL: f64 = 1e-12;
 
 /// Minimises the problem's cost from its current parameter values and writes the estimates
 /// back into its blocks. Errors are problems with the input (options, an initial point where a
@@ -132,6 +148,13 @@ fn minimize(
     let (mut successful, mut unsuccessful, mut consecutive_invalid) = (0, 0, 0);
     let mut termination = (gradient_norm <= options.gradient_tolerance)
         .then_some(TerminationReason::GradientTolerance);
+    if !engine.jtj_diagonal.is_empty() && engine.jtj_diagonal.iter().all(|&d| d == 0.0) {
+        termination = Some(TerminationReason::Failure(
+            "no residual depends on the estimated parameters (every Jacobian is zero at the \
+             start, e.g. every point behind its camera)"
+                .into(),
+        ));
+    }
 
     while termination.is_none() {
         if successful + unsuccessful >= options.max_num_iterations {
@@ -196,7 +219,19 @@ fn minimize(
         it.step_norm = engine.form_candidate();
         let x_norm = engine.x_norm();
         if it.step_norm <= options.parameter_tolerance * (x_norm + options.parameter_tolerance) {
-            termination = Some(TerminationReason::ParameterTolerance);
+            let material = model_cost_change > FALSE_CONVERGENCE_DECREASE * cost
+                && 2.0 * model_cost_change
+                    > NEGLIGIBLE_SQUARED_RESIDUAL * engine.layout.num_residuals as f64;
+            termination = Some(if material {
+                TerminationReason::Failure(format!(
+                    "false convergence: the step is below the parameter tolerance relative \
+                         to |x| = {x_norm:.3e}, yet it was predicted to reduce the cost by \
+                         {:.1} %; a parameter is probably orders of magnitude off",
+                    100.0 * model_cost_change / cost
+                ))
+            } else {
+                TerminationReason::ParameterTolerance
+            });
             unsuccessful += 1;
             log.finish(&mut it, radius, iteration_start);
             break;
@@ -266,8 +301,16 @@ fn minimize(
     }
     timings.total = start.elapsed().as_secs_f64();
     let layout = &engine.layout;
+    let mut termination = termination.unwrap_or(TerminationReason::MaxIterations);
+    if !cost.is_finite() {
+        termination = TerminationReason::Failure(format!("the final cost is {cost}"));
+    } else if termination.is_converged() {
+        if let Some(message) = unconstrained(problem, &engine) {
+            termination = TerminationReason::Failure(message);
+        }
+    }
     let summary = Summary {
-        termination: termination.unwrap_or(TerminationReason::MaxIterations),
+        termination,
         initial_cost,
         final_cost: cost,
         iterations: log.iterations,
@@ -288,6 +331,37 @@ fn minimize(
     Ok((summary, std::mem::take(&mut engine.x)))
 }
 
+/// Names the estimated parameters no residual constrains at the solution (a zero column of
+/// the Jacobian: e.g. a point whose observations are all behind their cameras, zeroed), or
+/// `None` when every one is constrained.
+fn unconstrained(problem: &Problem, engine: &Engine) -> Option<String> {
+    let layout = &engine.layout;
+    let mut names = Vec::new();
+    let mut count = 0;
+    for (bi, b) in layout.blocks.iter().enumerate() {
+        if b.tangent_offset == crate::engine::layout::NONE {
+            continue;
+        }
+        for k in 0..b.tangent {
+            if engine.jtj_diagonal[b.tangent_offset + k] == 0.0 {
+                count += 1;
+                if names.len() < 5 {
+                    names.push(problem.tangent_name(crate::problem::BlockId(bi), k));
+                }
+            }
+        }
+    }
+    (count > 0).then(|| {
+        format!(
+            "{count} estimated parameter(s) are not constrained by any residual at the solution \
+             (every Jacobian entry zero, e.g. a point whose observations are all behind their \
+             cameras): {}{}",
+            names.join(", "),
+            if count > names.len() { ", …" } else { "" }
+        )
+    })
+}
+
 /// The iteration history and the progress callback.
 struct IterationLog<'a> {
     start: Instant,
@@ -303,5 +377,43 @@ impl IterationLog<'_> {
         it.cumulative_seconds = self.start.elapsed().as_secs_f64();
         (self.callback)(it);
         self.iterations.push(it.clone());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::priors::Prior;
+
+    /// `a` must move by 5 while `b` sits at 1e20: the step is below the parameter tolerance
+    /// relative to |x| although it would remove the whole cost.
+    #[test]
+    fn a_negligible_step_that_would_remove_the_cost_is_a_false_convergence() {
+        let mut problem = Problem::new();
+        let x = problem.add_parameter_block(&[0.0, 1e20]);
+        problem
+            .add_residual(Prior::new(&[5.0, 1e20]), &[x])
+            .unwrap();
+        let summary = solve(&mut problem, &Options::default()).unwrap();
+        match &summary.termination {
+            TerminationReason::Failure(m) => assert!(m.contains("false convergence"), "{m}"),
+            t => panic!("{t}"),
+        }
+    }
+
+    /// Solved to rounding: the parameter tolerance is a convergence.
+    #[test]
+    fn a_problem_solved_to_rounding_converges() {
+        let mut problem = Problem::new();
+        let x = problem.add_parameter_block(&[5.0 + 1e-12, 1e20]);
+        problem
+            .add_residual(Prior::new(&[5.0, 1e20]), &[x])
+            .unwrap();
+        let summary = solve(&mut problem, &Options::default()).unwrap();
+        assert!(
+            summary.termination.is_converged(),
+            "{}",
+            summary.termination
+        );
     }
 }

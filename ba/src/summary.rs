@@ -22,7 +22,39 @@ pub enum TerminationReason {
     Failure(String),
 }
 
+/// What a termination means for the result (the CLI maps it to its exit code).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// A tolerance was met: the estimates are the solution.
+    Converged,
+    /// The iteration limit stopped the solve: the estimates are the last accepted point,
+    /// not a solution.
+    NoConvergence,
+    /// No usable result (every step failed, a non-finite cost, a false convergence).
+    Failure,
+}
+
+impl Outcome {
+    /// `CONVERGENCE`, `NO_CONVERGENCE` or `FAILURE`, as the reports print it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Outcome::Converged => "CONVERGENCE",
+            Outcome::NoConvergence => "NO_CONVERGENCE",
+            Outcome::Failure => "FAILURE",
+        }
+    }
+}
+
 impl TerminationReason {
+    /// What the termination means for the result.
+    pub fn outcome(&self) -> Outcome {
+        match self {
+            Self::MaxIterations => Outcome::NoConvergence,
+            Self::Failure(_) => Outcome::Failure,
+            _ => Outcome::Converged,
+        }
+    }
+
     /// True for the three tolerance criteria and the trust-region floor.
     pub fn is_converged(&self) -> bool {
         matches!(

@@ -23,7 +23,7 @@
 
 use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector6};
 use orient_ba::models::gnss_ins::InsPose;
-use orient_ba::models::network::{AdjustmentResult, Network, PointKind};
+use orient_ba::models::network::{AdjustmentResult, Network, Observed, PointKind};
 use orient_ba::models::sensor_orientation::BoresightEstimate;
 use orient_ba::Residual;
 use orient_ins::{
@@ -73,6 +73,13 @@ pub struct ImageResidual {
     pub v_px: [f64; 2],
     /// `|v| / σ` (σ the observation's a-priori σ).
     pub normalised: f64,
+    /// Baarda's normalised residual `w` of x and y (`v / (σ √r)`, standard normal for a good
+    /// observation; [`orient_ba::reliability`]); `None` where not testable or not computed.
+    pub w: [Option<f64>; 2],
+    /// Redundancy numbers `r` of x and y (0: not controlled by other observations, 1: fully).
+    pub redundancy: [Option<f64>; 2],
+    /// Minimal detectable bias of x and y (px; α 0.1 %, β 80 %).
+    pub mdb_px: [Option<f64>; 2],
 }
 
 /// The orientation of every image of the adjusted `net` (module doc); `system` gives the
@@ -166,18 +173,31 @@ pub fn adjusted_points(
 
 /// The residual of every image observation of the adjusted `net` (module doc).
 pub fn image_residuals(net: &Network, result: &AdjustmentResult) -> Vec<ImageResidual> {
+    let mut tests = vec![[None; 2]; net.observations.len()];
+    for r in &result.reliability {
+        if let (Observed::ImagePoint(k), c @ 0..=1) = (r.observed, r.figures.component) {
+            if let Some(t) = tests.get_mut(k) {
+                t[c] = Some(r.figures);
+            }
+        }
+    }
     net.observations
         .iter()
         .zip(&result.residuals_mm)
-        .map(|(o, v)| {
+        .zip(&tests)
+        .map(|((o, v), t)| {
             let image = &net.images[o.image];
             let pitch = net.cameras[image.camera].pixel_mm;
+            let testable = |c: usize| t[c].filter(|f| f.w.is_finite());
             ImageResidual {
                 image: image.name.clone(),
                 point: net.points[o.point].id,
                 v_mm: *v,
                 v_px: [v[0] / pitch[0], v[1] / pitch[1]],
                 normalised: v[0].hypot(v[1]) / o.sigma_mm,
+                w: [0, 1].map(|c| testable(c).map(|f| f.w)),
+                redundancy: [0, 1].map(|c| t[c].map(|f| f.redundancy)),
+                mdb_px: [0, 1].map(|c| testable(c).map(|f| f.mdb / pitch[c])),
             }
         })
         .collect()

@@ -49,6 +49,7 @@ pub mod range;
 pub mod report;
 pub mod resection;
 pub mod sensor_orientation;
+pub mod snooping;
 pub mod targets;
 
 pub use check_points::{

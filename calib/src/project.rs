@@ -26,6 +26,7 @@ use crate::sensor_orientation::{
     attach, system_calibration, InsPoses, MountingSource, SensorOrientationOptions,
     SystemCalibration,
 };
+use crate::snooping::{SnoopOptions, SnoopReport};
 use crate::{CalibError, NetworkOptions};
 
 /// A project as read: its network (cameras, images, control and tie points, observations) and
@@ -65,6 +66,8 @@ pub struct ProjectOptions {
     pub check_points: CheckPointMode,
     /// Initial values without GNSS/INS input.
     pub bootstrap: NetworkOptions,
+    /// Data snooping after the adjustment ([`crate::snooping`]); `None`: off.
+    pub snoop: Option<SnoopOptions>,
 }
 
 impl Default for ProjectOptions {
@@ -79,6 +82,7 @@ impl Default for ProjectOptions {
             datum: Datum::default(),
             check_points: CheckPointMode::default(),
             bootstrap: NetworkOptions::default(),
+            snoop: None,
         }
     }
 }
@@ -113,6 +117,9 @@ pub struct ProjectAdjustment {
     pub points: Vec<(u64, &'static str, Point3<f64>)>,
     /// With GNSS/INS input: the estimated system calibration.
     pub system: Option<SystemCalibration>,
+    /// What data snooping rejected, when it was asked for (the network and result are those
+    /// after the rejections).
+    pub snooping: Option<SnoopReport>,
 }
 
 /// `network` with the check points seen in ≥ 2 images added as tie points (reference = the
@@ -231,11 +238,24 @@ pub fn adjust_project_with_progress(
         }
         InitialValues::AsGiven => None,
     };
-    let result = match options.datum {
-        Datum::Control => net.adjust_with_callback(&options.solver, iteration),
-        Datum::Free => net.adjust_free_network_with_callback(&options.solver, iteration),
-    }
-    .map_err(|e| hint_mounting(CalibError::Adjustment(e), assumed_mounting))?;
+    let mut snooping = options.snoop.map(SnoopReport::new);
+    let mut round = 0;
+    let result = loop {
+        round += 1;
+        let result = match options.datum {
+            Datum::Control => net.adjust_with_callback(&options.solver, iteration),
+            Datum::Free => net.adjust_free_network_with_callback(&options.solver, iteration),
+        }
+        .map_err(|e| hint_mounting(CalibError::Adjustment(e), assumed_mounting))?;
+        match snooping.as_mut() {
+            Some(report) if result.summary.termination.is_converged() => {
+                if !report.step(&mut net, &result, round) {
+                    break result;
+                }
+            }
+            _ => break result,
+        }
+    };
     let mut points: Vec<(u64, &'static str, Point3<f64>)> = net
         .points
         .iter()
@@ -295,5 +315,6 @@ pub fn adjust_project_with_progress(
         check_points,
         points,
         system,
+        snooping,
     })
 }

@@ -13,12 +13,16 @@
 use std::collections::BTreeMap;
 
 use orient_ba::models::camera::io;
-use orient_ba::models::network::{AdjustmentResult, Network};
+use orient_ba::models::network::{
+    AdjustmentResult, Network, ObservationReliability, Observed, RELIABILITY_DELTA0,
+};
+use orient_ba::reliability::{critical_tau, critical_w, non_centrality};
 use orient_calib::adjustment_tables::{image_orientations, image_residuals};
 use orient_calib::high_io_correlations;
 use orient_calib::project::ProjectAdjustment;
 use orient_calib::report::CheckPointLine;
 use orient_calib::sensor_orientation::SystemCalibration;
+use orient_calib::snooping::SnoopReport;
 use orient_ins::ARCSEC;
 use serde::{Deserialize, Serialize};
 
@@ -75,6 +79,99 @@ pub struct AdjustmentDocument {
     /// With `--control-crs`.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub points_in_crs: Option<PointsInCrsDocument>,
+    /// Baarda's reliability figures of the adjustment (absent when not computed).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reliability: Option<ReliabilityDocument>,
+    /// With `--snoop`: what data snooping rejected.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub snooping: Option<SnoopingDocument>,
+}
+
+/// Internal reliability of the adjustment ([`orient_ba::reliability`]), for the w-test at
+/// α 0.1 % with power 80 % ([`RELIABILITY_DELTA0`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReliabilityDocument {
+    pub alpha: f64,
+    pub power: f64,
+    /// Critical |w| of the two-sided w-test and the non-centrality δ0 of the MDBs.
+    pub critical_w: f64,
+    pub delta0: f64,
+    /// Σ r over all observation components (equals `redundancy`).
+    pub redundancy_sum: f64,
+    /// Smallest redundancy number of an image coordinate.
+    pub min_image_redundancy: Option<f64>,
+    /// Components whose redundancy number is ≈ 0 (not controlled, not testable).
+    pub num_not_testable: usize,
+    /// Components with |w| above `critical_w`.
+    pub num_failing: usize,
+    /// Pope's τ-test with the a-posteriori σ0 (`τ = w / σ0`): its critical value and the
+    /// components above it.
+    pub critical_tau: f64,
+    pub num_failing_tau: usize,
+    /// The largest |w| and its observation.
+    pub largest_w: Option<f64>,
+    pub largest_w_observation: Option<String>,
+    /// Largest MDB of an image coordinate (px).
+    pub max_image_mdb_px: Option<f64>,
+}
+
+/// Data snooping ([`orient_calib::snooping`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SnoopingDocument {
+    /// `tau` (Pope, a-posteriori σ0) or `w` (Baarda, a priori σ0 = 1).
+    pub test: String,
+    pub alpha: f64,
+    pub power: f64,
+    pub critical_w: f64,
+    pub delta0: f64,
+    pub max_rejections: usize,
+    /// Whether the limit stopped the rejections while an observation still failed.
+    pub stopped_at_limit: bool,
+    pub rejected: Vec<RejectionDocument>,
+    /// Rejected image points per object point, most first.
+    pub rejected_by_point: Vec<PointRejectionsDocument>,
+    /// The largest test statistic left after the last round, its critical value and its
+    /// observation.
+    pub largest_remaining: Option<f64>,
+    pub largest_remaining_critical: Option<f64>,
+    pub largest_remaining_observation: Option<String>,
+}
+
+/// One rejected observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RejectionDocument {
+    pub round: usize,
+    /// `image point`, `control point`, `distance`, `centre prior`, `GPS/INS pose`.
+    pub kind: String,
+    pub image: Option<String>,
+    pub point: Option<u64>,
+    /// The component with the largest |w| (`x`, `y`, `X`, …, `roll`, …).
+    pub component: String,
+    pub w: f64,
+    /// The test statistic (`w` or `τ = w / σ̂0`) and its critical value in that round.
+    pub statistic: f64,
+    pub critical: f64,
+    pub redundancy: f64,
+    /// MDB of that component, in `mdb_unit`.
+    pub mdb: f64,
+    /// `px` (image points), `m` (positions, distances), `deg` (GPS/INS attitude).
+    pub mdb_unit: String,
+    pub bnr: f64,
+    /// The image of the tie point's last ray, rejected with it.
+    pub last_ray_image: Option<String>,
+}
+
+/// The rejected image points of one object point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointRejectionsDocument {
+    pub point: u64,
+    pub rejected_rays: usize,
+    /// Its rays before the rejections.
+    pub rays: usize,
+    pub control: bool,
+    /// A control point with at least 3 and at least half of its rays rejected: its coordinates
+    /// are probably wrong.
+    pub suspect_control: bool,
 }
 
 /// One camera: the IO (keys of [`io::KEYS`]) with σ and the correlations of the estimated ones.
@@ -126,6 +223,10 @@ pub struct ResidualDocument {
     pub vy_px: f64,
     /// `|v| / σ` with the observation's a-priori σ.
     pub normalised: f64,
+    /// Baarda's normalised residuals of x and y (`null`: not testable).
+    pub w: [Option<f64>; 2],
+    /// Redundancy numbers of x and y.
+    pub redundancy: [Option<f64>; 2],
 }
 
 /// Estimated − reference of one check point (map, m).
@@ -218,6 +319,10 @@ impl AdjustmentDocument {
             seconds,
         );
         doc.points_in_crs = points_in_crs;
+        doc.snooping = adjustment
+            .snooping
+            .as_ref()
+            .map(|r| SnoopingDocument::new(r, &adjustment.network));
         doc
     }
 
@@ -296,6 +401,8 @@ impl AdjustmentDocument {
             seconds,
             system: system.map(SystemCalibrationDocument::new),
             points_in_crs: None,
+            reliability: reliability_document(net, result),
+            snooping: None,
         }
     }
 }
@@ -433,6 +540,104 @@ fn largest_residuals(net: &Network, result: &AdjustmentResult) -> Vec<ResidualDo
             vx_px: r.v_px[0],
             vy_px: r.v_px[1],
             normalised: r.normalised,
+            w: r.w,
+            redundancy: r.redundancy,
         })
         .collect()
+}
+
+/// The reliability summary of `result` (None when it has no figures).
+fn reliability_document(net: &Network, result: &AdjustmentResult) -> Option<ReliabilityDocument> {
+    if result.reliability.is_empty() {
+        return None;
+    }
+    let (alpha, power) = RELIABILITY_DELTA0;
+    let critical = critical_w(alpha);
+    let tau = critical_tau(alpha, result.redundancy);
+    let figures = || result.reliability.iter().map(|r| &r.figures);
+    let image = || {
+        result
+            .reliability
+            .iter()
+            .filter(|r| matches!(r.observed, Observed::ImagePoint(_)))
+    };
+    let worst = orient_calib::snooping::worst(&result.reliability);
+    let pitch = |r: &ObservationReliability| match r.observed {
+        Observed::ImagePoint(k) => {
+            let cam = net.images[net.observations[k].image].camera;
+            net.cameras[cam].pixel_mm[r.figures.component.min(1)]
+        }
+        _ => 1.0,
+    };
+    Some(ReliabilityDocument {
+        alpha,
+        power,
+        critical_w: critical,
+        delta0: non_centrality(alpha, power),
+        redundancy_sum: figures().map(|f| f.redundancy).sum(),
+        min_image_redundancy: image().map(|r| r.figures.redundancy).reduce(f64::min),
+        num_not_testable: figures().filter(|f| !f.w.is_finite()).count(),
+        num_failing: figures().filter(|f| f.w.abs() > critical).count(),
+        critical_tau: tau,
+        num_failing_tau: figures()
+            .filter(|f| f.w.abs() / result.sigma0 > tau)
+            .count(),
+        largest_w: worst.map(|r| r.figures.w.abs()),
+        largest_w_observation: worst.map(|r| orient_calib::snooping::label(net, r)),
+        max_image_mdb_px: image()
+            .filter(|r| r.figures.mdb.is_finite())
+            .map(|r| r.figures.mdb / pitch(r))
+            .reduce(f64::max),
+    })
+}
+
+impl SnoopingDocument {
+    /// The document of `report` on the adjusted `net`.
+    pub fn new(report: &SnoopReport, net: &Network) -> Self {
+        SnoopingDocument {
+            test: report.options.test.name().to_string(),
+            alpha: report.options.alpha,
+            power: report.options.power,
+            critical_w: report.critical_w,
+            delta0: report.delta0,
+            max_rejections: report.max_rejections,
+            stopped_at_limit: report.stopped_at_limit,
+            rejected: report
+                .rejected
+                .iter()
+                .map(|r| RejectionDocument {
+                    round: r.round,
+                    kind: r.kind.to_string(),
+                    image: r.image.clone(),
+                    point: r.point,
+                    component: r.component.to_string(),
+                    w: r.w,
+                    statistic: r.statistic,
+                    critical: r.critical,
+                    redundancy: r.redundancy,
+                    mdb: r.mdb,
+                    mdb_unit: r.mdb_unit.to_string(),
+                    bnr: r.bnr,
+                    last_ray_image: r.last_ray_image.clone(),
+                })
+                .collect(),
+            rejected_by_point: report
+                .by_point(net)
+                .into_iter()
+                .map(
+                    |(point, rejected_rays, rays, control)| PointRejectionsDocument {
+                        point,
+                        rejected_rays,
+                        rays,
+                        control,
+                        suspect_control: control
+                            && SnoopReport::suspect_control(rejected_rays, rays),
+                    },
+                )
+                .collect(),
+            largest_remaining: report.largest_remaining.as_ref().map(|w| w.0),
+            largest_remaining_critical: report.largest_remaining.as_ref().map(|w| w.1),
+            largest_remaining_observation: report.largest_remaining.as_ref().map(|w| w.2.clone()),
+        }
+    }
 }

@@ -53,6 +53,8 @@ impl AdjustmentDocument {
         self.cameras_text(&mut s);
         self.orientations_text(&mut s);
         self.residuals_text(&mut s);
+        self.reliability_text(&mut s);
+        self.snooping_text(&mut s);
         if let Some(rms) = self.point_sigma_rms_m {
             let _ = writeln!(s);
             let _ = writeln!(
@@ -164,13 +166,132 @@ impl AdjustmentDocument {
         let _ = writeln!(s);
         let _ = writeln!(
             s,
-            "Largest image residuals (|v|/σ; v in px, image x right / y up)"
+            "Largest image residuals (|v|/σ; v in px, image x right / y up; w: Baarda's \
+             normalised residuals of x and y)"
         );
+        let w = |w: Option<f64>| w.map_or_else(|| "   –".to_string(), |w| format!("{w:>6.2}"));
         for r in &self.largest_residuals {
             let _ = writeln!(
                 s,
-                "  {:<16} point {:>8}  vx {:>8.3}  vy {:>8.3}  |v|/σ {:>6.2}",
-                r.image, r.point, r.vx_px, r.vy_px, r.normalised
+                "  {:<16} point {:>8}  vx {:>8.3}  vy {:>8.3}  |v|/σ {:>6.2}  w {} {}",
+                r.image,
+                r.point,
+                r.vx_px,
+                r.vy_px,
+                r.normalised,
+                w(r.w[0]),
+                w(r.w[1])
+            );
+        }
+    }
+
+    fn reliability_text(&self, s: &mut String) {
+        let Some(r) = &self.reliability else {
+            return;
+        };
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Reliability (w-test α {} %, power {} %: critical |w| {:.2}, δ0 {:.2})",
+            100.0 * r.alpha,
+            100.0 * r.power,
+            r.critical_w,
+            r.delta0
+        );
+        let _ = writeln!(
+            s,
+            "  Σ redundancy numbers {:.3}, smallest of an image coordinate {}, {} component(s) \
+             not testable",
+            r.redundancy_sum,
+            r.min_image_redundancy
+                .map_or_else(|| "–".to_string(), |v| format!("{v:.3}")),
+            r.num_not_testable
+        );
+        if let (Some(w), Some(what)) = (r.largest_w, &r.largest_w_observation) {
+            let _ = writeln!(
+                s,
+                "  {} component(s) with |w| > {:.2} (σ0 = 1), {} with τ = |w|/σ0 > {:.2}; \
+                 largest |w| {w:.2}: {what}",
+                r.num_failing, r.critical_w, r.num_failing_tau, r.critical_tau
+            );
+        }
+        if let Some(mdb) = r.max_image_mdb_px {
+            let _ = writeln!(s, "  largest MDB of an image coordinate {mdb:.2} px");
+        }
+    }
+
+    fn snooping_text(&self, s: &mut String) {
+        let Some(d) = &self.snooping else {
+            return;
+        };
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Data snooping ({}, α {} %; MDB at power {} %): {} observation(s) rejected{}",
+            if d.test == "tau" {
+                "Pope's τ-test with the a-posteriori σ0"
+            } else {
+                "Baarda's w-test with σ0 = 1"
+            },
+            100.0 * d.alpha,
+            100.0 * d.power,
+            d.rejected.len(),
+            if d.stopped_at_limit {
+                format!(
+                    ", stopped at the limit of {} with |w| still above",
+                    d.max_rejections
+                )
+            } else {
+                String::new()
+            }
+        );
+        for r in &d.rejected {
+            let mut what = r.kind.clone();
+            if let Some(p) = r.point {
+                what += &format!(" {p}");
+            }
+            if let Some(im) = &r.image {
+                what += &format!(" in `{im}`");
+            }
+            let _ = writeln!(
+                s,
+                "  round {:>3}  {what:<40} {:<5} w {:>8.2}  {} {:>8.2} > {:.2}  r {:.3}  MDB {:.3} {}{}",
+                r.round,
+                r.component,
+                r.w,
+                if d.test == "tau" { "τ" } else { "w" },
+                r.statistic.abs(),
+                r.critical,
+                r.redundancy,
+                r.mdb,
+                r.mdb_unit,
+                r.last_ray_image
+                    .as_ref()
+                    .map_or_else(String::new, |im| format!("  (with its last ray, in `{im}`)"))
+            );
+        }
+        for p in d.rejected_by_point.iter().filter(|p| p.rejected_rays > 1) {
+            let _ = writeln!(
+                s,
+                "  point {}: {} of {} rays rejected{}",
+                p.point,
+                p.rejected_rays,
+                p.rays,
+                if p.suspect_control {
+                    " — a control point: its coordinates are probably wrong"
+                } else {
+                    ""
+                }
+            );
+        }
+        if let (Some(v), Some(c), Some(what)) = (
+            d.largest_remaining,
+            d.largest_remaining_critical,
+            &d.largest_remaining_observation,
+        ) {
+            let _ = writeln!(
+                s,
+                "  largest statistic left {v:.2} (critical {c:.2}): {what}"
             );
         }
     }

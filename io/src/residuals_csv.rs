@@ -2,7 +2,10 @@
 //! ([`orient_calib::adjustment_tables::ImageResidual`]).
 //!
 //! Columns: `image`, `point` (id), `vx_px`, `vy_px` (px), `vx_mm`, `vy_mm` (mm), `v_over_sigma`
-//! (`|v| / σ` with the observation's a-priori σ). `v` is the backward image residual: the
+//! (`|v| / σ` with the observation's a-priori σ), then Baarda's figures per axis (empty where
+//! not testable): `wx`, `wy` (normalised residuals `v / (σ √r)`), `rx`, `ry` (redundancy
+//! numbers), `mdbx_px`, `mdby_px` (minimal detectable biases, α 0.1 %, β 80 %; files without
+//! these columns read as empty). `v` is the backward image residual: the
 //! corrected measured point minus the projected point, image frame x right, y up. A `csv_table`
 //! document (`#` comments, header, records).
 
@@ -13,7 +16,7 @@ use orient_calib::adjustment_tables::ImageResidual;
 use crate::csv_table::{csv_document, number, read_csv_table};
 use crate::{write_atomically, IoError};
 
-/// The columns.
+/// The columns every file has.
 pub const COLUMNS: [&str; 7] = [
     "image",
     "point",
@@ -24,6 +27,10 @@ pub const COLUMNS: [&str; 7] = [
     "v_over_sigma",
 ];
 
+/// The reliability columns after them (x and y pairs).
+pub const RELIABILITY_COLUMNS: [[&str; 2]; 3] =
+    [["wx", "wy"], ["rx", "ry"], ["mdbx_px", "mdby_px"]];
+
 /// The document (module doc); `file` names it in errors.
 ///
 /// # Errors
@@ -32,7 +39,10 @@ pub fn residuals_csv(rows: &[ImageResidual], file: &str) -> Result<Vec<u8>, IoEr
     let comments = vec![
         "orient image residuals: corrected measured point - projected point, image frame x right, y up".to_string(),
         "v_over_sigma = |v| / a-priori sigma of the observation".to_string(),
+        "wx wy = Baarda's normalised residuals v / (sigma sqrt(r)); rx ry = redundancy numbers; mdbx_px mdby_px = minimal detectable biases (alpha 0.1 %, power 80 %)".to_string(),
     ];
+    let mut columns = COLUMNS.to_vec();
+    columns.extend(RELIABILITY_COLUMNS.iter().flatten());
     let records: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
@@ -40,10 +50,13 @@ pub fn residuals_csv(rows: &[ImageResidual], file: &str) -> Result<Vec<u8>, IoEr
             f.extend(r.v_px.map(|v| number(Some(v))));
             f.extend(r.v_mm.map(|v| number(Some(v))));
             f.push(number(Some(r.normalised)));
+            for pair in [r.w, r.redundancy, r.mdb_px] {
+                f.extend(pair.map(number));
+            }
             f
         })
         .collect();
-    csv_document(file, &comments, &COLUMNS, &records)
+    csv_document(file, &comments, &columns, &records)
 }
 
 /// Writes [`residuals_csv`] atomically to `path`.
@@ -60,6 +73,13 @@ pub fn write_residuals_csv(path: &Path, rows: &[ImageResidual]) -> Result<(), Io
 /// [`IoError::Parse`] naming the file, line and column.
 pub fn read_residuals_csv(path: &Path) -> Result<Vec<ImageResidual>, IoError> {
     let t = read_csv_table(path, &COLUMNS)?;
+    let pair = |line: usize, row: &[String], names: [&str; 2]| -> Result<_, IoError> {
+        let one = |name: &str| match t.header.iter().any(|h| h == name) {
+            true => t.optional(line, row, name),
+            false => Ok(None),
+        };
+        Ok([one(names[0])?, one(names[1])?])
+    };
     let mut out = Vec::new();
     for (line, row) in &t.rows {
         let line = *line;
@@ -70,6 +90,9 @@ pub fn read_residuals_csv(path: &Path) -> Result<Vec<ImageResidual>, IoError> {
             v_px: [t.number(line, row, "vx_px")?, t.number(line, row, "vy_px")?],
             v_mm: [t.number(line, row, "vx_mm")?, t.number(line, row, "vy_mm")?],
             normalised: t.number(line, row, "v_over_sigma")?,
+            w: pair(line, row, RELIABILITY_COLUMNS[0])?,
+            redundancy: pair(line, row, RELIABILITY_COLUMNS[1])?,
+            mdb_px: pair(line, row, RELIABILITY_COLUMNS[2])?,
         });
     }
     Ok(out)
@@ -87,6 +110,9 @@ mod tests {
             v_mm: [1.5e-4, -2.25e-4],
             v_px: [0.25, -0.375],
             normalised: 0.4507,
+            w: [Some(0.52), None],
+            redundancy: [Some(0.83), Some(0.0)],
+            mdb_px: [Some(2.1), None],
         }]
     }
 

@@ -413,6 +413,44 @@ impl Schur {
         }
     }
 
+    /// The cross cofactors of eliminated block `k` with each reduced block that observes it,
+    /// `Q_ec = −Σ_j Y_j Q_{c_j c}` (row-major `te × t_c`, scaled variables), given the reduced
+    /// cofactor `reduced_covariance` (column-major `n × n`). Returns (reduced block index in
+    /// [`Layout::blocks`], block) pairs.
+    pub(crate) fn eliminated_cross(
+        &self,
+        layout: &Layout,
+        k: usize,
+        reduced_covariance: &[f64],
+    ) -> Vec<(usize, Vec<f64>)> {
+        let n = layout.num_reduced;
+        let te = layout.blocks[layout.eliminated_blocks[k]].tangent;
+        let ws = self.e_w_ptr[k]..self.e_w_ptr[k + 1];
+        let block = |w: usize| &layout.blocks[layout.reduced_blocks[self.w_reduced[w]]];
+        ws.clone()
+            .map(|wi| {
+                let ci = block(wi);
+                let mut out = vec![0.0; te * ci.tangent];
+                for wj in ws.clone() {
+                    let cj = block(wj);
+                    let yj = &self.y_values[self.w_offset[wj]..self.w_offset[wj] + te * cj.tangent];
+                    for a in 0..te {
+                        for b in 0..ci.tangent {
+                            let mut acc = 0.0;
+                            for s in 0..cj.tangent {
+                                acc += yj[a * cj.tangent + s]
+                                    * reduced_covariance
+                                        [(ci.tangent_offset + b) * n + cj.tangent_offset + s];
+                            }
+                            out[a * ci.tangent + b] -= acc;
+                        }
+                    }
+                }
+                (layout.reduced_blocks[self.w_reduced[wi]], out)
+            })
+            .collect()
+    }
+
     /// `δe = V⁻¹(−g_e − Σ_c W_ceᵀ δc)` for every eliminated block, given `δc` in
     /// `step[..num_reduced]`; writes `step[num_reduced..]`.
     pub(crate) fn back_substitute(&self, layout: &Layout, gradient: &[f64], step: &mut [f64]) {

@@ -23,7 +23,7 @@ use super::sensor_orientation::{
     add_ins_observations, common_attitude_covariance, Boresight, BoresightBlocks,
     BoresightEstimate, InsObservation,
 };
-use crate::covariance::{covariance, Covariance};
+use crate::covariance::{covariance_with_cross, Covariance};
 use crate::error::BaError;
 use crate::manifold::{Euclidean, So3Quaternion, Subset};
 use crate::options::Options;
@@ -163,6 +163,33 @@ pub struct NetworkBlocks {
     pub distance_group: GroupId,
     pub prior_group: GroupId,
     pub boresight: Option<BoresightBlocks>,
+    /// What each residual block observes, by residual index.
+    pub observed: Vec<Observed>,
+}
+
+/// What one residual block of the network's problem observes (indices into the network's
+/// lists).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Observed {
+    /// `observations[k]` (x, y).
+    ImagePoint(usize),
+    /// The weighted control point `points[k]` (X, Y, Z).
+    Control(usize),
+    /// `distances[k]`.
+    Distance(usize),
+    /// `centre_priors[k]` (X0, Y0, Z0).
+    CentrePrior(usize),
+    /// `ins_observations[k]` (the 6 components of the GPS/INS pose).
+    Ins(usize),
+    /// A prior on IO or on the system calibration (not tested).
+    Prior,
+}
+
+/// The reliability of one observation component of the network ([`crate::reliability`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationReliability {
+    pub observed: Observed,
+    pub figures: crate::reliability::ComponentReliability,
 }
 
 /// Standard deviations and statistics after an adjustment.
@@ -195,7 +222,14 @@ pub struct AdjustmentResult {
     pub image_rms_mm: f64,
     /// The boresight calibration with σ, correlations and warnings, when the network has one.
     pub boresight: Option<BoresightEstimate>,
+    /// Redundancy number, normalised residual and MDB of every observation component, in
+    /// residual order (MDB for [`RELIABILITY_DELTA0`]); empty when they could not be computed.
+    pub reliability: Vec<ObservationReliability>,
 }
+
+/// The non-centrality of the MDBs in [`AdjustmentResult::reliability`]: α = 0.1 %, β = 80 %
+/// (Baarda's δ0 = 4.13). MDBs for another δ0 scale linearly.
+pub const RELIABILITY_DELTA0: (f64, f64) = (0.001, 0.80);
 
 /// `v` is a finite number > 0 (a valid σ).
 fn is_positive(v: f64) -> bool {
@@ -223,6 +257,7 @@ impl Network {
         let control_group = problem.add_group("control points");
         let distance_group = problem.add_group("distances");
         let prior_group = problem.add_group("priors");
+        let mut observed = Vec::new();
         // Points of a distance share a residual, so they cannot both be eliminated: keep them
         // in the reduced system.
         let mut in_distance = vec![false; self.points.len()];
@@ -334,16 +369,30 @@ impl Network {
                             .with_sqrt_information(w)
                             .in_group(control_group),
                     )?;
+                    observed.resize(problem.num_residual_blocks() - 1, Observed::Prior);
+                    observed.push(Observed::Control(points.len()));
                 }
             }
             points.push(id);
+        }
+        let mut rays = vec![0usize; self.points.len()];
+        for o in &self.observations {
+            if let Some(n) = rays.get_mut(o.point) {
+                *n += 1;
+            }
         }
         for (k, &id) in points.iter().enumerate() {
             if in_distance[k] && problem.block_state(id) == BlockState::Eliminated {
                 problem.set_block_state(id, BlockState::Free);
             }
+            // A tie point left without observations (all rejected): not part of the problem.
+            if !in_distance[k] && rays[k] == 0 && self.points[k].kind == PointKind::Tie {
+                problem.set_block_state(id, BlockState::Fixed);
+            }
         }
-        for d in &self.distances {
+        for (k, d) in self.distances.iter().enumerate() {
+            observed.resize(problem.num_residual_blocks(), Observed::Prior);
+            observed.push(Observed::Distance(k));
             problem.add_residual_block(
                 ResidualBlock::new(
                     Distance {
@@ -375,6 +424,8 @@ impl Network {
             for a in 0..3 {
                 w[a * 4] = 1.0 / pr.sigma[a];
             }
+            observed.resize(problem.num_residual_blocks(), Observed::Prior);
+            observed.push(Observed::CentrePrior(k));
             problem.add_residual_block(
                 ResidualBlock::new(Prior::new(&pr.centre), &[centre])
                     .with_sqrt_information(w)
@@ -428,6 +479,8 @@ impl Network {
                     message: format!("observation {k}: σ must be > 0, got {}", o.sigma_mm),
                 });
             }
+            observed.resize(problem.num_residual_blocks(), Observed::Prior);
+            observed.push(Observed::ImagePoint(k));
             problem.add_residual_block(
                 ResidualBlock::new(
                     ImagePoint {
@@ -443,6 +496,8 @@ impl Network {
         let boresight = match (&self.boresight, self.ins_observations.is_empty()) {
             (Some(b), _) => {
                 let mut blocks = b.add_blocks(&mut problem)?;
+                observed.resize(problem.num_residual_blocks(), Observed::Prior);
+                observed.extend((0..self.ins_observations.len()).map(Observed::Ins));
                 add_ins_observations(
                     &mut problem,
                     &self.ins_observations,
@@ -462,6 +517,7 @@ impl Network {
                 })
             }
         };
+        observed.resize(problem.num_residual_blocks(), Observed::Prior);
         Ok((
             problem,
             NetworkBlocks {
@@ -474,6 +530,7 @@ impl Network {
                 distance_group,
                 prior_group,
                 boresight,
+                observed,
             },
         ))
     }
@@ -680,7 +737,7 @@ impl Network {
         let (mut problem, blocks) = self.build()?;
         let summary = solve_with_callback(&mut problem, options, callback)?;
         self.update_from(&problem, &blocks);
-        let q = covariance(&problem)?;
+        let q = covariance_with_cross(&problem)?;
         Ok(self.statistics(&problem, &blocks, summary, &q))
     }
 
@@ -858,8 +915,34 @@ impl Network {
                         .map(|s| [0, 1, 2].map(|k| (s[k] * s[k] + common[(k, k)]).sqrt()));
                     est
                 }),
+            reliability: observation_reliability(problem, blocks, q),
         }
     }
+}
+
+/// [`crate::reliability::reliability`] of every residual, labelled by what it observes; empty
+/// when it cannot be computed (a cofactor without the cross blocks).
+fn observation_reliability(
+    problem: &Problem,
+    blocks: &NetworkBlocks,
+    q: &Covariance,
+) -> Vec<ObservationReliability> {
+    let (alpha, power) = RELIABILITY_DELTA0;
+    let delta0 = crate::reliability::non_centrality(alpha, power);
+    crate::reliability::reliability(problem, q, delta0)
+        .map(|all| {
+            all.into_iter()
+                .map(|figures| ObservationReliability {
+                    observed: blocks
+                        .observed
+                        .get(figures.residual.index())
+                        .copied()
+                        .unwrap_or(Observed::Prior),
+                    figures,
+                })
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Three well-spread points for a minimal datum: the farthest from the centroid, the
