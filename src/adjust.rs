@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
+use orient_ba::RobustLoss;
 use orient_calib::project::{
     adjust_project_with_progress, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
 };
@@ -59,6 +60,11 @@ pub struct AdjustArgs {
     /// Most observations --snoop may reject (default: 10 % of the testable ones).
     #[arg(long, value_name = "N", requires = "snoop")]
     max_rejections: Option<usize>,
+    /// Robust loss of the image observations: `huber:S` or `cauchy:S`, S in σ units of the
+    /// normalised residual |v/σ| (e.g. `huber:2`); the final weights are reported
+    /// (docs/reliability.md).
+    #[arg(long, value_name = "LOSS:SCALE", value_parser = robust_loss)]
+    robust: Option<RobustLoss>,
     /// Worker threads (0 = all cores).
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -143,7 +149,10 @@ struct Loaded {
 
 pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
     let path = &req.project;
-    let loaded = load(req)?;
+    let mut loaded = load(req)?;
+    if let Some(loss) = req.robust {
+        loaded.project.network.image_loss = loss;
+    }
     let mut reporter = Reporter::new("adjust");
     let adjusted =
         adjust_project_with_progress(&loaded.project, loaded.initial, &req.options(), &mut |it| {
@@ -302,4 +311,23 @@ fn probability(text: &str) -> Result<f64, String> {
         Ok(p) => Err(format!("must be in (0, 0.5), got {p}")),
         Err(e) => Err(e.to_string()),
     }
+}
+
+/// `--robust`: `huber:S` or `cauchy:S` with S > 0.
+fn robust_loss(text: &str) -> Result<RobustLoss, String> {
+    let (name, scale) = text
+        .split_once(':')
+        .ok_or_else(|| format!("expected LOSS:SCALE (e.g. huber:2), got `{text}`"))?;
+    let scale: f64 = scale.parse().map_err(|e| format!("scale `{scale}`: {e}"))?;
+    let loss = match name.to_ascii_lowercase().as_str() {
+        "huber" => RobustLoss::Huber(scale),
+        "cauchy" => RobustLoss::Cauchy(scale),
+        other => return Err(format!("unknown loss `{other}`: huber or cauchy")),
+    };
+    if !loss.is_valid() || scale <= 0.0 {
+        return Err(format!(
+            "the scale must be a finite number > 0, got {scale}"
+        ));
+    }
+    Ok(loss)
 }

@@ -3,7 +3,7 @@
 //! unless `--write-anyway` (the exit code stays). Cases from the mutation campaign: a
 //! BAL coordinate of 1e308 (5 invalid steps), a point at 1e20 (the parameter tolerance met at
 //! iteration 1 with the cost unchanged: a false convergence), every point behind its camera
-//! (every residual and Jacobian zeroed).
+//! (every residual and Jacobian zeroed); a point behind all its cameras is named as a warning.
 
 mod common;
 
@@ -106,7 +106,7 @@ fn a_converged_solve_exits_0_and_writes() {
 
 #[test]
 fn a_coordinate_of_1e308_fails_and_nothing_is_written() {
-    let text = bal(|v| v[point_value(3, 0)] = 1e308);
+    let text = bal(|v| v[point_value(3, 1)] = -1e308);
     let (code, stdout, stderr, written) = run("huge", &text, &[]);
     // Depending on the geometry the start cannot be evaluated (exit 1) or every step fails
     // (FAILURE, exit 4); never 0, never a file.
@@ -122,17 +122,29 @@ fn a_coordinate_of_1e308_fails_and_nothing_is_written() {
 }
 
 #[test]
-fn a_point_at_1e20_is_a_failure_not_a_convergence() {
-    // Rotated to behind its cameras: its observations are zeroed, the rest converges at once —
-    // with a point that nothing determines.
-    let text = bal(|v| v[point_value(5, 0)] = 1e20);
+fn a_point_at_1e20_is_a_false_convergence() {
+    // Far in front of the cameras: its rays are nearly parallel, the step that would move it is
+    // negligible against |x| = 1e20 while the cost would drop.
+    let text = bal(|v| v[point_value(5, 1)] = -1e20);
     let (code, stdout, stderr, written) = run("far", &text, &[]);
     assert_eq!(code, 4, "{stdout}{stderr}");
+    assert!(stdout.contains("false convergence"), "{stdout}");
+    assert!(!written);
+}
+
+#[test]
+fn a_point_behind_every_camera_is_named_and_the_rest_stands() {
+    // Rotated behind its cameras: its observations are zeroed (BAL's rule) and nothing
+    // determines it; the rest converges (as Ceres does on problem-49, 10 such points).
+    let text = bal(|v| v[point_value(5, 0)] = 1e20);
+    let (code, stdout, stderr, written) = run("far-behind", &text, &[]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
     assert!(
-        stdout.contains("not constrained by any residual") && stdout.contains("block 8"),
+        stdout.contains("Warning: 3 estimated parameter(s) are not constrained")
+            && stdout.contains("block 8[0]"),
         "{stdout}"
     );
-    assert!(!written);
+    assert!(written);
 }
 
 #[test]

@@ -20,8 +20,10 @@
 //!
 //! Two outcomes that look like convergence are failures: the parameter tolerance met by a step
 //! whose model decrease is still more than 0.1 % of the cost and more than rounding (false
-//! convergence, see [`FALSE_CONVERGENCE_DECREASE`], [`NEGLIGIBLE_SQUARED_RESIDUAL`]), a final cost that is not finite, and a convergence with estimated
-//! parameters that no residual constrains (a zero Jacobian column). A problem whose
+//! convergence, see [`FALSE_CONVERGENCE_DECREASE`], [`NEGLIGIBLE_SQUARED_RESIDUAL`]), and a
+//! final cost that is not finite. Estimated parameters that no residual constrains at the end (a
+//! zero Jacobian column: BAL points behind all their cameras) are named in
+//! [`Summary::warnings`]: the rest of the solution stands. A problem whose
 //! Jacobian is zero at the start (no residual sees the unknowns) fails at once.
 
 use std::time::Instant;
@@ -304,11 +306,8 @@ fn minimize(
     let mut termination = termination.unwrap_or(TerminationReason::MaxIterations);
     if !cost.is_finite() {
         termination = TerminationReason::Failure(format!("the final cost is {cost}"));
-    } else if termination.is_converged() {
-        if let Some(message) = unconstrained(problem, &engine) {
-            termination = TerminationReason::Failure(message);
-        }
     }
+    let warnings: Vec<String> = unconstrained(problem, &engine).into_iter().collect();
     let summary = Summary {
         termination,
         initial_cost,
@@ -327,13 +326,14 @@ fn minimize(
         num_threads: threads,
         timings,
         groups,
+        warnings,
     };
     Ok((summary, std::mem::take(&mut engine.x)))
 }
 
 /// Names the estimated parameters no residual constrains at the solution (a zero column of
-/// the Jacobian: e.g. a point whose observations are all behind their cameras, zeroed), or
-/// `None` when every one is constrained.
+/// the Jacobian: e.g. a point whose observations are all behind their cameras, zeroed; they
+/// keep their start values), or `None` when every one is constrained.
 fn unconstrained(problem: &Problem, engine: &Engine) -> Option<String> {
     let layout = &engine.layout;
     let mut names = Vec::new();
@@ -354,8 +354,8 @@ fn unconstrained(problem: &Problem, engine: &Engine) -> Option<String> {
     (count > 0).then(|| {
         format!(
             "{count} estimated parameter(s) are not constrained by any residual at the solution \
-             (every Jacobian entry zero, e.g. a point whose observations are all behind their \
-             cameras): {}{}",
+             and keep their start values (every Jacobian entry zero, e.g. a point whose \
+             observations are all behind their cameras): {}{}",
             names.join(", "),
             if count > names.len() { ", …" } else { "" }
         )

@@ -170,6 +170,9 @@ pub struct Summary {
     pub num_threads: usize,
     pub timings: Timings,
     pub groups: Vec<GroupCost>,
+    /// What the result holds that the termination does not say (e.g. parameters no residual
+    /// constrains at the solution), one sentence each.
+    pub warnings: Vec<String>,
 }
 
 impl Summary {
@@ -325,6 +328,9 @@ impl Summary {
         let _ = writeln!(s, "{:<36}{:>12.4}", "Total", t.total);
         let _ = writeln!(s);
         let _ = writeln!(s, "Termination: {}", self.termination);
+        for w in &self.warnings {
+            let _ = writeln!(s, "Warning: {w}");
+        }
         s
     }
 }

@@ -80,6 +80,8 @@ pub struct ImageResidual {
     pub redundancy: [Option<f64>; 2],
     /// Minimal detectable bias of x and y (px; α 0.1 %, β 80 %).
     pub mdb_px: [Option<f64>; 2],
+    /// The weight of the robust loss at the solution (1 without one).
+    pub weight: f64,
 }
 
 /// The orientation of every image of the adjusted `net` (module doc); `system` gives the
@@ -185,7 +187,8 @@ pub fn image_residuals(net: &Network, result: &AdjustmentResult) -> Vec<ImageRes
         .iter()
         .zip(&result.residuals_mm)
         .zip(&tests)
-        .map(|((o, v), t)| {
+        .enumerate()
+        .map(|(k, ((o, v), t))| {
             let image = &net.images[o.image];
             let pitch = net.cameras[image.camera].pixel_mm;
             let testable = |c: usize| t[c].filter(|f| f.w.is_finite());
@@ -198,6 +201,7 @@ pub fn image_residuals(net: &Network, result: &AdjustmentResult) -> Vec<ImageRes
                 w: [0, 1].map(|c| testable(c).map(|f| f.w)),
                 redundancy: [0, 1].map(|c| t[c].map(|f| f.redundancy)),
                 mdb_px: [0, 1].map(|c| testable(c).map(|f| f.mdb / pitch[c])),
+                weight: result.image_weights.get(k).copied().unwrap_or(1.0),
             }
         })
         .collect()

@@ -17,6 +17,7 @@ use orient_ba::models::network::{
     AdjustmentResult, Network, ObservationReliability, Observed, RELIABILITY_DELTA0,
 };
 use orient_ba::reliability::{critical_tau, critical_w, non_centrality};
+use orient_ba::RobustLoss;
 use orient_calib::adjustment_tables::{image_orientations, image_residuals};
 use orient_calib::high_io_correlations;
 use orient_calib::project::ProjectAdjustment;
@@ -82,6 +83,9 @@ pub struct AdjustmentDocument {
     /// Baarda's reliability figures of the adjustment (absent when not computed).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub reliability: Option<ReliabilityDocument>,
+    /// With `--robust`: the loss and the final weights of the image observations.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub robust: Option<RobustDocument>,
     /// With `--snoop`: what data snooping rejected.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub snooping: Option<SnoopingDocument>,
@@ -113,6 +117,19 @@ pub struct ReliabilityDocument {
     pub largest_w_observation: Option<String>,
     /// Largest MDB of an image coordinate (px).
     pub max_image_mdb_px: Option<f64>,
+}
+
+/// The robust loss of the image observations and its weights at the solution
+/// (`ρ′(|v/σ|²)`, 1: a full least-squares weight).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobustDocument {
+    /// `huber` or `cauchy`.
+    pub loss: String,
+    /// The scale, in σ units of |v/σ|.
+    pub scale: f64,
+    pub min_weight: f64,
+    /// Image observations with a weight below 0.5.
+    pub num_below_half: usize,
 }
 
 /// Data snooping ([`orient_calib::snooping`]).
@@ -402,6 +419,7 @@ impl AdjustmentDocument {
             system: system.map(SystemCalibrationDocument::new),
             points_in_crs: None,
             reliability: reliability_document(net, result),
+            robust: robust_document(net, result),
             snooping: None,
         }
     }
@@ -544,6 +562,21 @@ fn largest_residuals(net: &Network, result: &AdjustmentResult) -> Vec<ResidualDo
             redundancy: r.redundancy,
         })
         .collect()
+}
+
+/// The robust loss and its weights, when the network has one.
+fn robust_document(net: &Network, result: &AdjustmentResult) -> Option<RobustDocument> {
+    let (loss, scale) = match net.image_loss {
+        RobustLoss::Trivial => return None,
+        RobustLoss::Huber(a) => ("huber", a),
+        RobustLoss::Cauchy(a) => ("cauchy", a),
+    };
+    Some(RobustDocument {
+        loss: loss.to_string(),
+        scale,
+        min_weight: result.image_weights.iter().copied().fold(1.0, f64::min),
+        num_below_half: result.image_weights.iter().filter(|&&w| w < 0.5).count(),
+    })
 }
 
 /// The reliability summary of `result` (None when it has no figures).

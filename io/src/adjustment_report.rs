@@ -54,6 +54,7 @@ impl AdjustmentDocument {
         self.orientations_text(&mut s);
         self.residuals_text(&mut s);
         self.reliability_text(&mut s);
+        self.robust_text(&mut s);
         self.snooping_text(&mut s);
         if let Some(rms) = self.point_sigma_rms_m {
             let _ = writeln!(s);
@@ -218,6 +219,20 @@ impl AdjustmentDocument {
         if let Some(mdb) = r.max_image_mdb_px {
             let _ = writeln!(s, "  largest MDB of an image coordinate {mdb:.2} px");
         }
+    }
+
+    fn robust_text(&self, s: &mut String) {
+        let Some(r) = &self.robust else {
+            return;
+        };
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Robust loss {} (scale {} σ) on the image points: smallest weight {:.3}, {} \
+             observation(s) weighted below 0.5 (σ0 and the figures above are of the weighted \
+             problem)",
+            r.loss, r.scale, r.min_weight, r.num_below_half
+        );
     }
 
     fn snooping_text(&self, s: &mut String) {

@@ -19,6 +19,9 @@ pub struct BalDocument {
     pub termination: String,
     pub termination_message: String,
     pub converged: bool,
+    /// What the termination does not say (`Summary::warnings`: parameters no residual
+    /// constrains at the solution).
+    pub warnings: Vec<String>,
     /// Wall-clock time end to end and of the solve (s).
     pub wall_seconds: f64,
     pub solve_seconds: f64,
@@ -65,6 +68,7 @@ impl BalDocument {
             termination: summary.termination.name().to_string(),
             termination_message: summary.termination.to_string(),
             converged: summary.termination.is_converged(),
+            warnings: summary.warnings.clone(),
             wall_seconds,
             solve_seconds,
             num_cameras: problem.cameras.len(),

@@ -4,8 +4,9 @@
 //! Columns: `image`, `point` (id), `vx_px`, `vy_px` (px), `vx_mm`, `vy_mm` (mm), `v_over_sigma`
 //! (`|v| / σ` with the observation's a-priori σ), then Baarda's figures per axis (empty where
 //! not testable): `wx`, `wy` (normalised residuals `v / (σ √r)`), `rx`, `ry` (redundancy
-//! numbers), `mdbx_px`, `mdby_px` (minimal detectable biases, α 0.1 %, β 80 %; files without
-//! these columns read as empty). `v` is the backward image residual: the
+//! numbers), `mdbx_px`, `mdby_px` (minimal detectable biases, α 0.1 %, β 80 %), `weight` (of
+//! the robust loss at the solution, 1 without one); files without these columns read as empty
+//! (weight 1). `v` is the backward image residual: the
 //! corrected measured point minus the projected point, image frame x right, y up. A `csv_table`
 //! document (`#` comments, header, records).
 
@@ -27,6 +28,9 @@ pub const COLUMNS: [&str; 7] = [
     "v_over_sigma",
 ];
 
+/// The robust-loss weight column, last.
+pub const WEIGHT: &str = "weight";
+
 /// The reliability columns after them (x and y pairs).
 pub const RELIABILITY_COLUMNS: [[&str; 2]; 3] =
     [["wx", "wy"], ["rx", "ry"], ["mdbx_px", "mdby_px"]];
@@ -39,10 +43,11 @@ pub fn residuals_csv(rows: &[ImageResidual], file: &str) -> Result<Vec<u8>, IoEr
     let comments = vec![
         "orient image residuals: corrected measured point - projected point, image frame x right, y up".to_string(),
         "v_over_sigma = |v| / a-priori sigma of the observation".to_string(),
-        "wx wy = Baarda's normalised residuals v / (sigma sqrt(r)); rx ry = redundancy numbers; mdbx_px mdby_px = minimal detectable biases (alpha 0.1 %, power 80 %)".to_string(),
+        "wx wy = Baarda's normalised residuals v / (sigma sqrt(r)); rx ry = redundancy numbers; mdbx_px mdby_px = minimal detectable biases (alpha 0.1 %, power 80 %); weight = robust-loss weight".to_string(),
     ];
     let mut columns = COLUMNS.to_vec();
     columns.extend(RELIABILITY_COLUMNS.iter().flatten());
+    columns.push(WEIGHT);
     let records: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
@@ -53,6 +58,7 @@ pub fn residuals_csv(rows: &[ImageResidual], file: &str) -> Result<Vec<u8>, IoEr
             for pair in [r.w, r.redundancy, r.mdb_px] {
                 f.extend(pair.map(number));
             }
+            f.push(number(Some(r.weight)));
             f
         })
         .collect();
@@ -93,6 +99,10 @@ pub fn read_residuals_csv(path: &Path) -> Result<Vec<ImageResidual>, IoError> {
             w: pair(line, row, RELIABILITY_COLUMNS[0])?,
             redundancy: pair(line, row, RELIABILITY_COLUMNS[1])?,
             mdb_px: pair(line, row, RELIABILITY_COLUMNS[2])?,
+            weight: match t.header.iter().any(|h| h == WEIGHT) {
+                true => t.optional(line, row, WEIGHT)?.unwrap_or(1.0),
+                false => 1.0,
+            },
         });
     }
     Ok(out)
@@ -113,6 +123,7 @@ mod tests {
             w: [Some(0.52), None],
             redundancy: [Some(0.83), Some(0.0)],
             mdb_px: [Some(2.1), None],
+            weight: 0.75,
         }]
     }
 

@@ -25,6 +25,7 @@ use super::sensor_orientation::{
 };
 use crate::covariance::{covariance_with_cross, Covariance};
 use crate::error::BaError;
+use crate::loss::RobustLoss;
 use crate::manifold::{Euclidean, So3Quaternion, Subset};
 use crate::options::Options;
 use crate::problem::{BlockId, BlockState, GroupId, Problem, ResidualBlock};
@@ -123,6 +124,9 @@ pub struct Network {
     pub boresight: Option<Boresight>,
     /// GPS/INS exterior orientations of the images (integrated sensor orientation).
     pub ins_observations: Vec<InsObservation>,
+    /// Robust loss of the image observations, on the squared normalised residual `|v/σ|²`
+    /// (scales in σ units; default none: least squares).
+    pub image_loss: RobustLoss,
 }
 
 /// A prior on an image's projection centre (map units).
@@ -220,6 +224,9 @@ pub struct AdjustmentResult {
     pub residuals_mm: Vec<[f64; 2]>,
     /// RMS of the image residuals in mm (per coordinate).
     pub image_rms_mm: f64,
+    /// Per observation: the weight `ρ′(|v/σ|²)` of [`Network::image_loss`] at the solution
+    /// (1 without a robust loss).
+    pub image_weights: Vec<f64>,
     /// The boresight calibration with σ, correlations and warnings, when the network has one.
     pub boresight: Option<BoresightEstimate>,
     /// Redundancy number, normalised residual and MDB of every observation component, in
@@ -490,6 +497,7 @@ impl Network {
                     &[cameras[im.camera], rotations[o.image], centres[o.image], pt],
                 )
                 .with_sigma(o.sigma_mm)
+                .with_loss(self.image_loss)
                 .in_group(image_group),
             )?;
         }
@@ -847,6 +855,7 @@ impl Network {
             .collect();
 
         let mut residuals_mm = Vec::with_capacity(self.observations.len());
+        let mut image_weights = Vec::with_capacity(self.observations.len());
         let mut sum2 = 0.0;
         for o in &self.observations {
             let im = &self.images[o.image];
@@ -871,6 +880,8 @@ impl Network {
                 r = [f64::NAN; 2];
             }
             sum2 += r[0] * r[0] + r[1] * r[1];
+            let s = (r[0] * r[0] + r[1] * r[1]) / (o.sigma_mm * o.sigma_mm);
+            image_weights.push(self.image_loss.evaluate(s)[1]);
             residuals_mm.push(r);
         }
         let image_rms_mm = (sum2 / (2.0 * self.observations.len().max(1) as f64)).sqrt();
@@ -889,6 +900,7 @@ impl Network {
             point_sigma,
             residuals_mm,
             image_rms_mm,
+            image_weights,
             boresight: self
                 .boresight
                 .as_ref()
