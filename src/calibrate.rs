@@ -1,8 +1,10 @@
-//! `orient calibrate --range RANGE IMAGES...`: camera calibration from images of a target
-//! range — read the range file (`orient_io::target_range_file`), read every image and detect
-//! its targets (`orient_calib::targets`, images in parallel, one progress line per image on
-//! stderr), identify, orient, self-calibrate and correct the eccentricity
-//! (`orient_calib::image_calibration`), then print the report (or JSON) and optionally write
+//! `orient calibrate [--target DESIGN] [--range RANGE] IMAGES...`: camera calibration from
+//! images of a target range — read the range file (`orient_io::target_range_file`), read every
+//! image and detect its targets (`orient_calib::targets`, images in parallel, one progress line
+//! per image on stderr), identify, orient, self-calibrate and correct the eccentricity
+//! (`orient_calib::image_calibration`); or, with `--target chessboard:COLSxROWS:SQUARE`, find
+//! the board in every image and calibrate on its corners (images without the board are named
+//! and left out), then print the report (or JSON) and optionally write
 //! the report and an OpenCV YAML calibration (a refit on a dense grid,
 //! `orient_calib::model_conversion`, whose RMS and maximum residual are printed).
 //!
@@ -15,8 +17,13 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use orient_ba::models::camera::io;
 use orient_calib::calibration_output::{frame_camera, opencv_export};
-use orient_calib::image_calibration::{calibrate_from_detections, Datum, ImageCalibrationOptions};
-use orient_calib::targets::{detect_targets, DetectOptions, Detections, GreyImage, RejectReason};
+use orient_calib::image_calibration::{
+    calibrate_chessboards, calibrate_from_detections, Datum, ImageCalibrationOptions,
+};
+use orient_calib::targets::{
+    detect_chessboard, detect_targets, Chessboard, ChessboardDetection, ChessboardOptions,
+    DetectOptions, Detections, GreyImage, RejectReason, TargetDesign,
+};
 use orient_io::calibration_json::CalibrationJson;
 use orient_io::output_dir::AdjustmentOutputs;
 use rayon::prelude::*;
@@ -33,10 +40,16 @@ pub enum DatumArg {
 /// The command line of `orient calibrate`.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
-    /// The target range: `id x y z [σ [nx ny nz]]` per line, metres (coded targets have the
-    /// ids of their codes; targets with a σ are weighted control), `radius R` for the dots.
+    /// The target design: `ring-coded` (needs `--range`) or `chessboard:COLSxROWS[:SQUARE]`
+    /// (inner corners per row × per column as OpenCV counts them, the square's side in the
+    /// units wanted for the poses; 1 when not given).
+    #[arg(long, value_name = "DESIGN", default_value = "ring-coded", value_parser = parse_design)]
+    pub target: TargetDesign,
+    /// The target range of `ring-coded`: `id x y z [σ [nx ny nz]]` per line, metres (coded
+    /// targets have the ids of their codes; targets with a σ are weighted control), `radius R`
+    /// for the dots.
     #[arg(long, value_name = "RANGE_FILE")]
-    pub range: PathBuf,
+    pub range: Option<PathBuf>,
     /// The images (8- or 16-bit PNG, TIFF, JPEG), all of one camera (pixel centres at integer
     /// coordinates: docs/conventions.md §Pixels).
     #[arg(required = true, value_name = "IMAGES")]
@@ -49,9 +62,10 @@ pub struct CalibrateArgs {
     /// (docs/conventions.md §Camera).
     #[arg(long, value_name = "F")]
     pub focal_mm: Option<f64>,
-    /// A-priori σ of a measured target centre, per axis (px).
-    #[arg(long, value_name = "PX", default_value_t = ImageCalibrationOptions::default().sigma_px)]
-    pub sigma_px: f64,
+    /// A-priori σ of a measured target centre, per axis (px); default 0.02 for ring-coded
+    /// targets, 0.1 for chessboard corners.
+    #[arg(long, value_name = "PX")]
+    pub sigma_px: Option<f64>,
     /// Also estimate the affinity B1, B2 (docs/conventions.md §Camera).
     #[arg(long)]
     pub affinity: bool,
@@ -73,6 +87,26 @@ pub struct CalibrateArgs {
     pub opencv_yaml: Option<PathBuf>,
     #[command(flatten)]
     pub output: OutputArgs,
+}
+
+/// Sigma of a chessboard corner (px) when `--sigma-px` is not given.
+const CHESSBOARD_SIGMA_PX: f64 = 0.1;
+
+fn parse_design(s: &str) -> Result<TargetDesign, String> {
+    s.parse()
+        .map_err(|e: orient_calib::CalibError| e.to_string())
+}
+
+/// Reads one image and finds the chessboard in it; errors name the file.
+pub fn detect_board_file(path: &Path, board: &Chessboard) -> Result<ChessboardDetection> {
+    let name = path.display().to_string();
+    let image = GreyImage::open(path)?;
+    Ok(detect_chessboard(
+        &image,
+        &name,
+        board,
+        &ChessboardOptions::default(),
+    )?)
 }
 
 /// Reads one image and detects its targets; errors name the file.
@@ -121,7 +155,10 @@ fn options(args: &CalibrateArgs) -> ImageCalibrationOptions {
     let mut options = ImageCalibrationOptions {
         pixel_mm: args.pixel_mm.unwrap_or(1.0),
         focal_mm: args.focal_mm,
-        sigma_px: args.sigma_px,
+        sigma_px: args.sigma_px.unwrap_or(match args.target {
+            TargetDesign::RingCoded => ImageCalibrationOptions::default().sigma_px,
+            TargetDesign::Chessboard(_) => CHESSBOARD_SIGMA_PX,
+        }),
         datum: match args.datum {
             DatumArg::Control => Datum::Control,
             DatumArg::Free => Datum::Inner,
@@ -142,19 +179,42 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     if args.images.is_empty() {
         bail!("no images given");
     }
-    let range = orient_io::target_range_file::read_target_range(&args.range)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
         .context("worker threads")?;
-    let detections = pool.install(|| detect_all(&args.images, false))?;
-    let calibration = pool
-        .install(|| {
-            calibrate_from_detections(&range, &detections, &options(args), &mut |line| {
-                tracing::info!("{line}")
-            })
-        })
-        .with_context(|| format!("calibration on `{}`", args.range.display()))?;
+    let mut log = |line: &str| tracing::info!("{line}");
+    let (calibration, range_name) = match (&args.target, &args.range) {
+        (TargetDesign::RingCoded, None) => bail!("--target ring-coded needs --range RANGE_FILE"),
+        (TargetDesign::RingCoded, Some(path)) => {
+            let range = orient_io::target_range_file::read_target_range(path)?;
+            let detections = pool.install(|| detect_all(&args.images, false))?;
+            let calibration = pool
+                .install(|| {
+                    calibrate_from_detections(&range, &detections, &options(args), &mut log)
+                })
+                .with_context(|| format!("calibration on `{}`", path.display()))?;
+            (calibration, path.display().to_string())
+        }
+        (TargetDesign::Chessboard(board), range) => {
+            if range.is_some() {
+                bail!(
+                    "--range is for ring-coded targets; a chessboard's corners come from --target"
+                );
+            }
+            let detections: Vec<ChessboardDetection> = pool.install(|| {
+                args.images
+                    .par_iter()
+                    .map(|path| detect_board_file(path, board))
+                    .collect::<Result<_>>()
+            })?;
+            let name = format!("chessboard {}x{}", board.cols, board.rows);
+            let calibration = pool
+                .install(|| calibrate_chessboards(board, &detections, &options(args), &mut log))
+                .with_context(|| format!("calibration on the {name}"))?;
+            (calibration, name)
+        }
+    };
     let export = match args.opencv_yaml {
         Some(_) => Some(opencv_export(&calibration).context("conversion to the OpenCV model")?),
         None => None,
@@ -164,7 +224,6 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     }
     let refit = export.as_ref().map(|e| &e.refit);
     let seconds = start.elapsed().as_secs_f64();
-    let range_name = args.range.display().to_string();
     let document = CalibrationJson::new(
         &calibration,
         &range_name,

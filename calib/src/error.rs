@@ -58,6 +58,12 @@ pub enum CalibError {
         "the pose refinement did not converge in {iterations} iterations (RMS residual {rms:.3e} rad)"
     )]
     NotConverged { iterations: usize, rms: f64 },
+    /// A `--target` design that is not one of [`crate::targets::design`]'s.
+    #[error("target design `{design}`: {problem}")]
+    TargetDesign {
+        design: String,
+        problem: DesignProblem,
+    },
     #[error("{task}: {source}")]
     Solver {
         /// The sub-problem (`resection refinement`, `check point 351 refinement`).
@@ -286,6 +292,21 @@ pub enum ConversionError {
     /// The solver's [`TerminationReason::Failure`] message.
     #[error("refit failed: {0}")]
     Failed(String),
+}
+
+/// What is wrong with a target design's name ([`CalibError::TargetDesign`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum DesignProblem {
+    #[error("unknown design (known: ring-coded, chessboard:COLSxROWS[:SQUARE])")]
+    Unknown,
+    #[error("a chessboard needs its size, chessboard:COLSxROWS[:SQUARE]")]
+    MissingSize,
+    #[error("the size must be COLSxROWS inner corners, at least 3 each")]
+    BadSize,
+    #[error("the square must be a positive length")]
+    BadSquare,
+    #[error("too many fields")]
+    TrailingFields,
 }
 
 /// What is wrong with the camera parameter of [`ConversionError::InvalidCamera`].

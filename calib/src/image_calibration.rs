@@ -2,12 +2,15 @@
 //! ([`crate::targets`]) → identification → initial orientations → self-calibrating bundle
 //! adjustment ([`Network`]) → perspective eccentricity correction → final adjustment.
 //!
-//! ## Pipeline ([`calibrate_from_detections`])
+//! ## Pipeline ([`calibrate_measured`]; [`calibrate_from_detections`] for detected targets,
+//! [`calibrate_chessboards`] for chessboard corners, every one identified by its number)
 //!
 //! 1. **Coded targets** identify themselves: a detection with code `k` is the range target
 //!    with id `k` ([`TargetRangeSpec`]).
 //! 2. **Initial interior orientation**: the principal point at the centre of the frame, no
-//!    distortion, `c` from [`ImageCalibrationOptions::focal_mm`] or, without it, the `c`
+//!    distortion, `c` from [`ImageCalibrationOptions::focal_mm`] or, without it: on a planar
+//!    range (a sheet, a chessboard), Zhang's closed form from the homographies of all images
+//!    ([`crate::homography`]); on a 3-D range, the `c`
 //!    that minimises the resection residual of the image with the most coded targets (a
 //!    search over `c ∈ [0.3, 3] · d`, d the sensor diagonal: a wrong `c` cannot fit a 3-D
 //!    range).
@@ -48,8 +51,12 @@ use orient_ba::models::network::{
 use orient_ba::Options;
 
 use crate::error::CalibError;
+use crate::homography::{homography, principal_distance_from_homographies};
 use crate::resection::{resect, MIN_RESECTION_POINTS};
-use crate::targets::{eccentricity_mm, pixel_to_sensor_mm, CentreMethod, Detections, RejectReason};
+use crate::targets::{
+    eccentricity_mm, pixel_to_sensor_mm, BoardStatus, CentreMethod, Chessboard,
+    ChessboardDetection, Detections, RejectReason,
+};
 
 /// A resection point is an outlier when its residual exceeds this many times the median.
 pub const RESECTION_OUTLIER_FACTOR: f64 = 8.0;
@@ -185,6 +192,11 @@ pub struct ImageCalibration {
     pub network: Network,
     pub result: AdjustmentResult,
     pub images: Vec<ImageSummary>,
+    /// RMS reprojection error of the final adjustment (px): `√(Σ |r|² / n)` over the n
+    /// observed points, `r` the 2-D image residual (OpenCV's `calibrateCamera` figure).
+    pub rms_px: f64,
+    /// Images given but left out (the design not found in them).
+    pub excluded: Vec<ExcludedImage>,
     /// Image size (px) and the initial principal distance (mm) used.
     pub image_size_px: [usize; 2],
     pub initial_focal_mm: f64,
@@ -221,11 +233,120 @@ struct Identified {
     ambiguous: usize,
 }
 
+/// One image's measured points, whatever detected them: the input of [`calibrate_measured`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredImage {
+    pub name: String,
+    pub width: usize,
+    pub height: usize,
+    /// (position px — integers at pixel centres —, code or identity). A point with `Some(k)`
+    /// is range target `k`; the others are identified by projection.
+    pub points_px: Vec<([f64; 2], Option<u32>)>,
+    /// Blobs rejected by the detector (reported only).
+    pub rejected_blobs: usize,
+}
+
+impl MeasuredImage {
+    /// The targets of `d` with their centres by `centre`.
+    pub fn from_detections(d: &Detections, centre: CentreMethod) -> Self {
+        MeasuredImage {
+            name: d.image.clone(),
+            width: d.width,
+            height: d.height,
+            points_px: d
+                .targets
+                .iter()
+                .map(|t| (t.centre(centre), t.code))
+                .collect(),
+            rejected_blobs: d
+                .rejected
+                .iter()
+                .filter(|r| r.reason != RejectReason::CodeSegment)
+                .count(),
+        }
+    }
+}
+
+/// An image left out of a calibration and why (the detector's words).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExcludedImage {
+    pub name: String,
+    pub reason: String,
+}
+
 /// Calibrates the camera of `detections` (one per image, in order; all of one camera) on
 /// `range` (module doc). `progress` receives one line per stage.
 pub fn calibrate_from_detections(
     range: &TargetRangeSpec,
     detections: &[Detections],
+    options: &ImageCalibrationOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ImageCalibration, CalibError> {
+    let images: Vec<MeasuredImage> = detections
+        .iter()
+        .map(|d| MeasuredImage::from_detections(d, options.centre))
+        .collect();
+    calibrate_measured(range, &images, options, progress)
+}
+
+/// Calibrates on a chessboard (`board`, its corners fixed at their board coordinates, the datum
+/// of OpenCV's calibration): the images where the board was found
+/// ([`BoardStatus::Found`]), every corner identified by its number; the others are listed in
+/// [`ImageCalibration::excluded`]. No eccentricity correction (corners are points).
+pub fn calibrate_chessboards(
+    board: &Chessboard,
+    detections: &[ChessboardDetection],
+    options: &ImageCalibrationOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ImageCalibration, CalibError> {
+    let range = TargetRangeSpec {
+        targets: board
+            .board_points()
+            .into_iter()
+            .enumerate()
+            .map(|(k, position)| RangeTarget {
+                id: k as u64,
+                position,
+                sigma: Some(0.0),
+                normal: None,
+            })
+            .collect(),
+        radius: None,
+    };
+    let mut excluded = Vec::new();
+    let mut images = Vec::new();
+    for d in detections {
+        if d.status == BoardStatus::Found {
+            images.push(MeasuredImage {
+                name: d.image.clone(),
+                width: d.width,
+                height: d.height,
+                points_px: d.corners.iter().map(|c| (c.px, Some(c.id))).collect(),
+                rejected_blobs: 0,
+            });
+        } else {
+            progress(&format!("`{}` left out: {}", d.image, d.status));
+            excluded.push(ExcludedImage {
+                name: d.image.clone(),
+                reason: d.status.to_string(),
+            });
+        }
+    }
+    let options = ImageCalibrationOptions {
+        eccentricity: false,
+        datum: Datum::Control,
+        ..options.clone()
+    };
+    let mut calibration = calibrate_measured(&range, &images, &options, progress)?;
+    calibration.excluded = excluded;
+    Ok(calibration)
+}
+
+/// Calibrates the camera of `images` (in order; all of one camera) on `range` (module doc).
+/// `progress` receives one line per stage.
+pub fn calibrate_measured(
+    range: &TargetRangeSpec,
+    detections: &[MeasuredImage],
     options: &ImageCalibrationOptions,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ImageCalibration, CalibError> {
@@ -248,10 +369,10 @@ pub fn calibrate_from_detections(
     for d in detections {
         if d.width != first.width || d.height != first.height {
             return Err(ImageCalibrationError::ImageSize {
-                image: d.image.clone(),
+                image: d.name.clone(),
                 width: d.width,
                 height: d.height,
-                first: first.image.clone(),
+                first: first.name.clone(),
                 first_width: first.width,
                 first_height: first.height,
             }
@@ -270,14 +391,9 @@ pub fn calibrate_from_detections(
         .iter()
         .map(|d| Measured {
             points: d
-                .targets
+                .points_px
                 .iter()
-                .map(|t| {
-                    (
-                        pixel_to_sensor_mm(t.centre(options.centre), [pitch; 2]),
-                        t.code,
-                    )
-                })
+                .map(|&(px, code)| (pixel_to_sensor_mm(px, [pitch; 2]), code))
                 .collect(),
         })
         .collect();
@@ -300,7 +416,7 @@ pub fn calibrate_from_detections(
     for (d, c) in detections.iter().zip(&coded) {
         if c.len() < MIN_CODED_PER_IMAGE {
             return Err(ImageCalibrationError::TooFewCoded {
-                image: d.image.clone(),
+                image: d.name.clone(),
                 coded: c.len(),
                 required: MIN_CODED_PER_IMAGE,
             }
@@ -314,6 +430,13 @@ pub fn calibrate_from_detections(
     iop[io::YP] = size[1] as f64 * pitch / 2.0;
     let initial_focal_mm = match options.focal_mm {
         Some(f) => f,
+        None if is_planar(range) => {
+            let f = planar_focal(&measured, &coded, range, size, pitch)?;
+            progress(&format!(
+                "initial principal distance {f:.2} mm (from the homographies of the planar target)"
+            ));
+            f
+        }
         None => {
             let best = (0..detections.len())
                 .max_by_key(|&k| (coded[k].len(), usize::MAX - k))
@@ -321,7 +444,7 @@ pub fn calibrate_from_detections(
             let f = search_focal(&iop, &measured[best], &coded[best], range, size, pitch);
             progress(&format!(
                 "initial principal distance {f:.2} mm (searched on `{}`)",
-                detections[best].image
+                detections[best].name
             ));
             f
         }
@@ -338,7 +461,7 @@ pub fn calibrate_from_detections(
             .collect();
         let (pose, rms) = robust_resection(&iop, &pairs, range).map_err(|source| {
             ImageCalibrationError::Resection {
-                image: d.image.clone(),
+                image: d.name.clone(),
                 source: Box::new(source),
             }
         })?;
@@ -365,7 +488,7 @@ pub fn calibrate_from_detections(
     };
     for (d, (rot, centre)) in detections.iter().zip(&poses) {
         net.images.push(Image {
-            name: d.image.clone(),
+            name: d.name.clone(),
             camera: 0,
             rot_cam_from_map: *rot,
             centre_in_map: *centre,
@@ -501,14 +624,10 @@ pub fn calibrate_from_detections(
         .iter()
         .enumerate()
         .map(|(k, d)| ImageSummary {
-            name: d.image.clone(),
-            detected: d.targets.len(),
-            coded: d.coded().count(),
-            rejected_blobs: d
-                .rejected
-                .iter()
-                .filter(|r| r.reason != RejectReason::CodeSegment)
-                .count(),
+            name: d.name.clone(),
+            detected: d.points_px.len(),
+            coded: d.points_px.iter().filter(|p| p.1.is_some()).count(),
+            rejected_blobs: d.rejected_blobs,
             coded_identified: ids[k].coded,
             plain_identified: ids[k].plain,
             unmatched: ids[k].unmatched,
@@ -518,10 +637,13 @@ pub fn calibrate_from_detections(
             residual_rms_px: (sum2[k] / (2 * count[k]).max(1) as f64).sqrt(),
         })
         .collect();
+    let rms_px = (sum2.iter().sum::<f64>() / count.iter().sum::<usize>().max(1) as f64).sqrt();
     Ok(ImageCalibration {
         network: net,
         result,
         images,
+        rms_px,
+        excluded: Vec::new(),
         image_size_px: size,
         initial_focal_mm,
         datum,
@@ -534,6 +656,50 @@ pub fn calibrate_from_detections(
         eccentricity_rms_px: ecc.2,
         eccentricity_note,
     })
+}
+
+/// Do all range targets lie in one plane `Z = const` (a sheet or a board)?
+fn is_planar(range: &TargetRangeSpec) -> bool {
+    let z: Vec<f64> = range.targets.iter().map(|t| t.position.z).collect();
+    let extent = range
+        .targets
+        .iter()
+        .map(|t| t.position.x.abs().max(t.position.y.abs()))
+        .fold(0.0, f64::max);
+    let (lo, hi) = z
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    hi - lo <= 1e-9 * extent.max(1.0)
+}
+
+/// The initial principal distance (mm) on a planar range: Zhang's closed form from the
+/// homographies of every image's coded targets, principal point at the frame centre
+/// ([`crate::homography`]).
+fn planar_focal(
+    measured: &[Measured],
+    coded: &[Vec<(usize, usize)>],
+    range: &TargetRangeSpec,
+    size: [usize; 2],
+    pitch: f64,
+) -> Result<f64, CalibError> {
+    let homographies: Vec<_> = measured
+        .iter()
+        .zip(coded)
+        .filter_map(|(m, c)| {
+            let board: Vec<[f64; 2]> = c
+                .iter()
+                .map(|&(_, t)| [range.targets[t].position.x, range.targets[t].position.y])
+                .collect();
+            let image: Vec<[f64; 2]> = c.iter().map(|&(d, _)| m.points[d].0).collect();
+            homography(&board, &image)
+        })
+        .collect();
+    principal_distance_from_homographies(
+        &homographies,
+        [size[0] as f64 * pitch / 2.0, size[1] as f64 * pitch / 2.0],
+    )
 }
 
 fn check_options(o: &ImageCalibrationOptions) -> Result<(), CalibError> {

@@ -40,6 +40,7 @@ pub mod check_points;
 pub mod distortion_curves;
 pub mod error;
 pub mod georef;
+pub mod homography;
 pub mod image_calibration;
 pub mod init;
 pub mod intersection;

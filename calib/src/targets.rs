@@ -9,6 +9,9 @@
 //! * [`centroid`]: the background plane, the intensity-weighted centroid and the half-level
 //!   edge points of one blob.
 //! * [`ellipse`]: the direct least-squares ellipse fit (Fitzgibbon / Halíř–Flusser).
+//! * [`chessboard`]: chessboard inner corners — saddle response, sub-pixel saddle points, grid
+//!   growth and numbering.
+//! * [`design`]: the target designs by name (`ring-coded`, `chessboard:COLSxROWS:SQUARE`).
 //! * [`codes`]: the 12-bit ring code (155 codes) and the reading of a ring.
 //! * [`eccentricity`]: the perspective eccentricity of a circular target, to turn the measured
 //!   image centre into the projected target centre.
@@ -24,14 +27,20 @@
 //! ```
 
 pub mod centroid;
+pub mod chessboard;
 pub mod codes;
 mod components;
+pub mod design;
 pub mod detect;
 pub mod eccentricity;
 pub mod ellipse;
 pub mod grey;
 
+pub use chessboard::{
+    detect_chessboard, BoardStatus, Chessboard, ChessboardDetection, ChessboardOptions, Corner,
+};
 pub use codes::{code_number, code_table, pattern_of, RingGeometry, RING_BITS};
+pub use design::TargetDesign;
 pub use detect::{
     detect_targets, CentreMethod, DetectOptions, Detections, RejectReason, Rejection, RingStatus,
     Target, Threshold,

@@ -29,6 +29,13 @@ pub struct ImageJson {
     pub residual_rms_px: f64,
 }
 
+/// An image left out of the calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExcludedJson {
+    pub name: String,
+    pub reason: String,
+}
+
 /// The document of `orient calibrate` (module doc).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationJson {
@@ -53,6 +60,11 @@ pub struct CalibrationJson {
     /// Why the eccentricity correction was not applied (`null`: applied).
     pub eccentricity_not_applied: Option<String>,
     pub images: Vec<ImageJson>,
+    /// RMS reprojection error (px): `√(Σ |r|² / n)` over the n observed points, r the 2-D
+    /// residual (OpenCV's `calibrateCamera` figure).
+    pub rms_px: f64,
+    /// Images left out (the design not found in them), with the reason.
+    pub excluded_images: Vec<ExcludedJson>,
     pub opencv_refit_rms_px: Option<f64>,
     pub opencv_refit_max_px: Option<f64>,
     pub opencv_coefficients: Option<usize>,
@@ -119,6 +131,15 @@ impl CalibrationJson {
             eccentricity_max_px: calibration.eccentricity_max_px,
             eccentricity_not_applied: calibration.eccentricity_note.clone(),
             images,
+            rms_px: calibration.rms_px,
+            excluded_images: calibration
+                .excluded
+                .iter()
+                .map(|e| ExcludedJson {
+                    name: e.name.clone(),
+                    reason: e.reason.clone(),
+                })
+                .collect(),
             opencv_refit_rms_px: refit.map(|r| r.residual.rms_px),
             opencv_refit_max_px: refit.map(|r| r.residual.max_px),
             opencv_coefficients: refit.map(|r| r.camera.distortion.count()),
@@ -163,6 +184,14 @@ impl CalibrationJson {
             "  observations rejected (> {} sigma0): {}",
             self.reject_sigma, self.rejected_observations
         );
+        let _ = writeln!(
+            s,
+            "  RMS reprojection error {:.4} px (sqrt of the mean squared 2-D residual)",
+            self.rms_px
+        );
+        for e in &self.excluded_images {
+            let _ = writeln!(s, "  left out: {} ({})", short_name(&e.name), e.reason);
+        }
         let _ = match &self.eccentricity_not_applied {
             None => writeln!(
                 s,
