@@ -18,11 +18,13 @@ use clap::{Args, ValueEnum};
 use orient_ba::models::camera::io;
 use orient_calib::calibration_output::{frame_camera, opencv_export};
 use orient_calib::image_calibration::{
-    calibrate_chessboards, calibrate_from_detections, Datum, ImageCalibrationOptions,
+    calibrate_chessboards, calibrate_from_detections, calibrate_sheets, Datum,
+    ImageCalibrationOptions, TargetRangeSpec,
 };
 use orient_calib::targets::{
-    detect_chessboard, detect_targets, Chessboard, ChessboardDetection, ChessboardOptions,
-    DetectOptions, Detections, GreyImage, RejectReason, TargetDesign,
+    detect_chessboard, detect_pm_sheet, detect_targets, Chessboard, ChessboardDetection,
+    ChessboardOptions, DetectOptions, Detections, GreyImage, RejectReason, SheetDetection,
+    SheetOptions, TargetDesign,
 };
 use orient_io::calibration_json::CalibrationJson;
 use orient_io::output_dir::AdjustmentOutputs;
@@ -40,7 +42,9 @@ pub enum DatumArg {
 /// The command line of `orient calibrate`.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
-    /// The target design: `ring-coded` (needs `--range`) or `chessboard:COLSxROWS[:SQUARE]`
+    /// The target design: `ring-coded` (needs `--range`), `pm-sheet` (the PhotoModeler-style
+    /// sheet of black dots with four arc-marked dots 1001–1004; `--range` gives every dot's
+    /// sheet coordinates, the marks with a σ as control) or `chessboard:COLSxROWS[:SQUARE]`
     /// (inner corners per row × per column as OpenCV counts them, the square's side in the
     /// units wanted for the poses; 1 when not given).
     #[arg(long, value_name = "DESIGN", default_value = "ring-coded", value_parser = parse_design)]
@@ -63,7 +67,7 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "F")]
     pub focal_mm: Option<f64>,
     /// A-priori σ of a measured target centre, per axis (px); default 0.02 for ring-coded
-    /// targets, 0.1 for chessboard corners.
+    /// targets, 0.1 for chessboard corners and sheet dots.
     #[arg(long, value_name = "PX")]
     pub sigma_px: Option<f64>,
     /// Also estimate the affinity B1, B2 (docs/conventions.md §Camera).
@@ -89,7 +93,7 @@ pub struct CalibrateArgs {
     pub output: OutputArgs,
 }
 
-/// Sigma of a chessboard corner (px) when `--sigma-px` is not given.
+/// Sigma of a chessboard corner or a sheet's dot (px) when `--sigma-px` is not given.
 const CHESSBOARD_SIGMA_PX: f64 = 0.1;
 
 fn parse_design(s: &str) -> Result<TargetDesign, String> {
@@ -107,6 +111,21 @@ pub fn detect_board_file(path: &Path, board: &Chessboard) -> Result<ChessboardDe
         board,
         &ChessboardOptions::default(),
     )?)
+}
+
+/// Reads one image and finds the PhotoModeler-style sheet of `range` in it; errors name the
+/// file.
+pub fn detect_sheet_file(path: &Path, range: &TargetRangeSpec) -> Result<SheetDetection> {
+    let name = path.display().to_string();
+    let image = GreyImage::open(path)?;
+    let d = detect_pm_sheet(&image, &name, range, &SheetOptions::default())?;
+    tracing::info!(
+        "{name}: {} dots, {} identified ({})",
+        d.dots,
+        d.points.len(),
+        d.status
+    );
+    Ok(d)
 }
 
 /// Reads one image and detects its targets; errors name the file.
@@ -157,7 +176,7 @@ fn options(args: &CalibrateArgs) -> ImageCalibrationOptions {
         focal_mm: args.focal_mm,
         sigma_px: args.sigma_px.unwrap_or(match args.target {
             TargetDesign::RingCoded => ImageCalibrationOptions::default().sigma_px,
-            TargetDesign::Chessboard(_) => CHESSBOARD_SIGMA_PX,
+            TargetDesign::Chessboard(_) | TargetDesign::PmSheet => CHESSBOARD_SIGMA_PX,
         }),
         datum: match args.datum {
             DatumArg::Control => Datum::Control,
@@ -193,6 +212,22 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
                 .install(|| {
                     calibrate_from_detections(&range, &detections, &options(args), &mut log)
                 })
+                .with_context(|| format!("calibration on `{}`", path.display()))?;
+            (calibration, path.display().to_string())
+        }
+        (TargetDesign::PmSheet, None) => {
+            bail!("--target pm-sheet needs --range RANGE_FILE (the sheet's dots)")
+        }
+        (TargetDesign::PmSheet, Some(path)) => {
+            let range = orient_io::target_range_file::read_target_range(path)?;
+            let detections: Vec<SheetDetection> = pool.install(|| {
+                args.images
+                    .par_iter()
+                    .map(|p| detect_sheet_file(p, &range))
+                    .collect::<Result<_>>()
+            })?;
+            let calibration = pool
+                .install(|| calibrate_sheets(&range, &detections, &options(args), &mut log))
                 .with_context(|| format!("calibration on `{}`", path.display()))?;
             (calibration, path.display().to_string())
         }

@@ -297,7 +297,7 @@ pub enum ConversionError {
 /// What is wrong with a target design's name ([`CalibError::TargetDesign`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 pub enum DesignProblem {
-    #[error("unknown design (known: ring-coded, chessboard:COLSxROWS[:SQUARE])")]
+    #[error("unknown design (known: ring-coded, pm-sheet, chessboard:COLSxROWS[:SQUARE])")]
     Unknown,
     #[error("a chessboard needs its size, chessboard:COLSxROWS[:SQUARE]")]
     MissingSize,

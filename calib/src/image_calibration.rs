@@ -55,7 +55,7 @@ use crate::homography::{homography, principal_distance_from_homographies};
 use crate::resection::{resect, MIN_RESECTION_POINTS};
 use crate::targets::{
     eccentricity_mm, pixel_to_sensor_mm, BoardStatus, CentreMethod, Chessboard,
-    ChessboardDetection, Detections, RejectReason,
+    ChessboardDetection, Detections, RejectReason, SheetDetection, SheetStatus,
 };
 
 /// A resection point is an outlier when its residual exceeds this many times the median.
@@ -325,19 +325,64 @@ pub fn calibrate_chessboards(
                 rejected_blobs: 0,
             });
         } else {
-            progress(&format!("`{}` left out: {}", d.image, d.status));
             excluded.push(ExcludedImage {
                 name: d.image.clone(),
                 reason: d.status.to_string(),
             });
         }
     }
+    calibrate_identified(&range, &images, excluded, options, progress)
+}
+
+/// Calibrates on the PhotoModeler-style sheet `range` ([`crate::targets::pm_sheet`]): the
+/// images where the sheet was oriented, every identified dot observed with its range id; the
+/// others are listed in [`ImageCalibration::excluded`]. The datum is the range's (its targets
+/// with a σ — the four marks — are control, the other dots tie points at their sheet
+/// coordinates); no eccentricity correction.
+pub fn calibrate_sheets(
+    range: &TargetRangeSpec,
+    detections: &[SheetDetection],
+    options: &ImageCalibrationOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ImageCalibration, CalibError> {
+    let mut excluded = Vec::new();
+    let mut images = Vec::new();
+    for d in detections {
+        if d.status == SheetStatus::Oriented {
+            images.push(MeasuredImage {
+                name: d.image.clone(),
+                width: d.width,
+                height: d.height,
+                points_px: d.points.iter().map(|p| (p.px, Some(p.id))).collect(),
+                rejected_blobs: d.rejected_blobs,
+            });
+        } else {
+            excluded.push(ExcludedImage {
+                name: d.image.clone(),
+                reason: d.status.to_string(),
+            });
+        }
+    }
+    calibrate_identified(range, &images, excluded, options, progress)
+}
+
+/// [`calibrate_measured`] on images whose points are all identified, without eccentricity
+/// correction, recording the images left out.
+fn calibrate_identified(
+    range: &TargetRangeSpec,
+    images: &[MeasuredImage],
+    excluded: Vec<ExcludedImage>,
+    options: &ImageCalibrationOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ImageCalibration, CalibError> {
+    for e in &excluded {
+        progress(&format!("`{}` left out: {}", e.name, e.reason));
+    }
     let options = ImageCalibrationOptions {
         eccentricity: false,
-        datum: Datum::Control,
         ..options.clone()
     };
-    let mut calibration = calibrate_measured(&range, &images, &options, progress)?;
+    let mut calibration = calibrate_measured(range, images, &options, progress)?;
     calibration.excluded = excluded;
     Ok(calibration)
 }

@@ -12,6 +12,8 @@
 //! * [`chessboard`]: chessboard inner corners — saddle response, sub-pixel saddle points, grid
 //!   growth and numbering.
 //! * [`design`]: the target designs by name (`ring-coded`, `chessboard:COLSxROWS:SQUARE`).
+//! * [`pm_sheet`]: the PhotoModeler-style sheet — dark dots, the four arc-marked reference
+//!   dots, identification by homography.
 //! * [`codes`]: the 12-bit ring code (155 codes) and the reading of a ring.
 //! * [`eccentricity`]: the perspective eccentricity of a circular target, to turn the measured
 //!   image centre into the projected target centre.
@@ -35,6 +37,7 @@ pub mod detect;
 pub mod eccentricity;
 pub mod ellipse;
 pub mod grey;
+pub mod pm_sheet;
 
 pub use chessboard::{
     detect_chessboard, BoardStatus, Chessboard, ChessboardDetection, ChessboardOptions, Corner,
@@ -48,3 +51,4 @@ pub use detect::{
 pub use eccentricity::eccentricity_mm;
 pub use ellipse::{fit_ellipse, Conic, Ellipse, EllipseFit};
 pub use grey::{pixel_to_sensor_mm, sensor_mm_to_pixel, Gray16Image, GreyImage};
+pub use pm_sheet::{detect_pm_sheet, SheetDetection, SheetOptions, SheetPoint, SheetStatus};

@@ -1,5 +1,6 @@
 //! The target designs `orient calibrate --target DESIGN` knows, parsed from their names:
-//! `ring-coded` (orient's ring-coded targets on a range file) and
+//! `ring-coded` (orient's ring-coded targets on a range file), `pm-sheet` (the
+//! PhotoModeler-style sheet of [`super::pm_sheet`], its dots' coordinates in a range file) and
 //! `chessboard:COLSxROWS[:SQUARE]` (inner corners per row × per column, OpenCV's pattern size;
 //! the square's side in range units, 1 when not given: the calibration is then in squares).
 
@@ -12,6 +13,7 @@ use crate::error::{CalibError, DesignProblem};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TargetDesign {
     RingCoded,
+    PmSheet,
     Chessboard(Chessboard),
 }
 
@@ -26,6 +28,7 @@ impl FromStr for TargetDesign {
         let mut parts = s.split(':');
         match parts.next().unwrap_or("") {
             "ring-coded" if parts.next().is_none() => Ok(TargetDesign::RingCoded),
+            "pm-sheet" if parts.next().is_none() => Ok(TargetDesign::PmSheet),
             "chessboard" => {
                 let size = parts.next().ok_or(err(DesignProblem::MissingSize))?;
                 let (c, r) = size
