@@ -47,7 +47,7 @@ pub struct CalibrateArgs {
     /// sheet coordinates, the marks with a σ as control) or `chessboard:COLSxROWS[:SQUARE]`
     /// (inner corners per row × per column as OpenCV counts them, the square's side in the
     /// units wanted for the poses; 1 when not given).
-    #[arg(long, value_name = "DESIGN", default_value = "ring-coded", value_parser = parse_design)]
+    #[arg(long, value_name = "DESIGN", default_value = "ring-coded")]
     pub target: TargetDesign,
     /// The target range of `ring-coded`: `id x y z [σ [nx ny nz]]` per line, metres (coded
     /// targets have the ids of their codes; targets with a σ are weighted control), `radius R`
@@ -95,11 +95,6 @@ pub struct CalibrateArgs {
 
 /// Sigma of a chessboard corner or a sheet's dot (px) when `--sigma-px` is not given.
 const CHESSBOARD_SIGMA_PX: f64 = 0.1;
-
-fn parse_design(s: &str) -> Result<TargetDesign, String> {
-    s.parse()
-        .map_err(|e: orient_calib::CalibError| e.to_string())
-}
 
 /// Reads one image and finds the chessboard in it; errors name the file.
 pub fn detect_board_file(path: &Path, board: &Chessboard) -> Result<ChessboardDetection> {

@@ -17,6 +17,7 @@ use orient_testranges::ins_simulation::InsSimulationSpec;
 mod adjust;
 mod calibrate;
 mod demo;
+mod detect;
 mod georef;
 mod gnss_ins_args;
 mod ins;
@@ -185,6 +186,9 @@ enum Command {
     /// (c, xp, yp, K1-K3, P1, P2; B1, B2 with --affinity), correct the perspective eccentricity,
     /// and print the report; optionally export an OpenCV YAML calibration.
     Calibrate(calibrate::CalibrateArgs),
+    /// Detect the targets of a design in images and write them per image as CSV (id, centre
+    /// in px with integers at pixel centres, σ, shape figures), with --overlay also as PNG.
+    Detect(detect::DetectArgs),
     /// Solve a BAL ("Bundle Adjustment in the Large") problem with the Snavely camera model.
     Bal {
         /// The BAL text file.
@@ -356,6 +360,7 @@ fn run(cli: Cli) -> Result<()> {
         )?,
         Command::Georef(args) => georef::run(&args)?,
         Command::Calibrate(args) => calibrate::run_args(&args, start)?,
+        Command::Detect(args) => detect::run(&args)?,
         Command::Bal {
             file,
             solver,

@@ -14,6 +14,7 @@
 //! * [`design`]: the target designs by name (`ring-coded`, `chessboard:COLSxROWS:SQUARE`).
 //! * [`pm_sheet`]: the PhotoModeler-style sheet — dark dots, the four arc-marked reference
 //!   dots, identification by homography.
+//! * [`detected_points`]: the detections of any design as rows (`orient detect`).
 //! * [`codes`]: the 12-bit ring code (155 codes) and the reading of a ring.
 //! * [`eccentricity`]: the perspective eccentricity of a circular target, to turn the measured
 //!   image centre into the projected target centre.
@@ -34,6 +35,7 @@ pub mod codes;
 mod components;
 pub mod design;
 pub mod detect;
+pub mod detected_points;
 pub mod eccentricity;
 pub mod ellipse;
 pub mod grey;
@@ -48,6 +50,7 @@ pub use detect::{
     detect_targets, CentreMethod, DetectOptions, Detections, RejectReason, Rejection, RingStatus,
     Target, Threshold,
 };
+pub use detected_points::{detect_design, DetectedImage, DetectedPoint};
 pub use eccentricity::eccentricity_mm;
 pub use ellipse::{fit_ellipse, Conic, Ellipse, EllipseFit};
 pub use grey::{pixel_to_sensor_mm, sensor_mm_to_pixel, Gray16Image, GreyImage};

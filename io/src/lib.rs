@@ -35,6 +35,8 @@
 //! * [`output_dir`] — the `--out DIR` folder of `orient adjust` / `orient calibrate`:
 //!   [`orientations_csv`], [`points_csv`], [`points_ply`], [`residuals_csv`], the calibration
 //!   in the [`interchange`] formats and DBAT's, the JSON document and the report.
+//! * [`detections_csv`], [`detection_overlay`] — `orient detect --out DIR`: the detections of
+//!   an image as CSV (pixel convention in its header) and as an overlay PNG.
 //! * [`dem`] — digital elevation models as ESRI ASCII grids (`.asc`), with bilinear heights.
 //! * [`kfgins`] — KF-GINS / i2Nav text files: IMU increments, GNSS fixes, the navigation
 //!   output, and the YAML configuration.
@@ -55,6 +57,8 @@ pub mod dbat_camera;
 pub mod dbat_network;
 pub mod dbat_write;
 pub mod dem;
+pub mod detection_overlay;
+pub mod detections_csv;
 pub mod error;
 pub mod exposures;
 pub mod exposures_write;

@@ -75,6 +75,9 @@ pub struct SheetPoint {
     /// Semi-axes (px) and edge-fit RMS (px) of the dot.
     pub semi_axes_px: [f64; 2],
     pub fit_rms_px: f64,
+    /// The dot's darkness below the paper (DN: the peak of the inverted image above its
+    /// background).
+    pub contrast: f64,
 }
 
 /// Whether the sheet was oriented.
@@ -379,6 +382,7 @@ pub fn detect_pm_sheet(
                 sigma_px: target.ellipse_sigma_px,
                 semi_axes_px: axes,
                 fit_rms_px: target.fit_rms_px,
+                contrast: target.peak,
             }
         })
         .collect();
