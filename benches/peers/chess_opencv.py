@@ -3,7 +3,7 @@
 calibrate, and print OpenCV's figures beside ours (OURS_JSON, `orient calibrate --target
 chessboard:9x6:1 --json` on the same images).
 
-    chess_opencv.py [--json] OURS_JSON IMAGES...
+    chess_opencv.py [--json] [--corners DIR] OURS_JSON IMAGES...
 
 OpenCV: cv2.findChessboardCorners(grey, (9, 6)) (default flags), cv2.cornerSubPix with an
 11 x 11 window and criteria (EPS + COUNT, 30, 0.001) (the OpenCV tutorial's settings), then
@@ -11,6 +11,12 @@ cv2.calibrateCameraExtended with the object points (col, row, 0) in squares, twi
   default     flags 0: fx, fy, cx, cy and the 5 coefficients k1 k2 p1 p2 k3 (OpenCV's own
               reference calibration of these images);
   fx = fy     CALIB_FIX_ASPECT_RATIO (the same parameter count as ours: one focal length).
+
+With --corners DIR (the CSVs of `orient detect --target chessboard:9x6 --out DIR`), also
+  our corners  cv2.calibrateCameraExtended (flags 0) on our detected corners: the same
+              estimator as OpenCV's own row, so a difference to it is the detection alone,
+              a difference to ours the estimation (our backward distortion model);
+and our corners against OpenCV's (each matched to the nearest): mean offset and RMS.
 
 Conventions:
 * pixels: OpenCV puts the centre of the top-left pixel at (0, 0); so do our image points,
@@ -65,7 +71,9 @@ def calibrate(object_points, image_points, size, flags):
     k0 = np.array([[1.0, 0.0, size[0] / 2.0], [0.0, 1.0, size[1] / 2.0], [0.0, 0.0, 1.0]])
     (rms, k, d, _r, _t, std_in, _std_ex, _per_view) = cv2.calibrateCameraExtended(
         object_points, image_points, size, k0, np.zeros(5), flags=flags)
-    std = std_in.ravel()
+    std = std_in.ravel().copy()
+    if flags & cv2.CALIB_FIX_ASPECT_RATIO and std[0] == 0.0:
+        std[0] = std[1]  # fx = fy: OpenCV reports the focal length's sigma under fy
     return {
         "rms_px": float(rms),
         "fx": float(k[0, 0]), "fy": float(k[1, 1]), "cx": float(k[0, 2]), "cy": float(k[1, 2]),
@@ -77,6 +85,7 @@ def calibrate(object_points, image_points, size, flags):
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--corners")
     ap.add_argument("ours")
     ap.add_argument("images", nargs="+")
     a = ap.parse_args()
@@ -93,8 +102,29 @@ def main() -> int:
     found, objp, imgp, size = opencv_corners(a.images)
     cv_default = calibrate(objp, imgp, size, 0)
     cv_square = calibrate(objp, imgp, size, cv2.CALIB_FIX_ASPECT_RATIO)
+    runs = [("default", cv_default), ("fx = fy", cv_square)]
+    corner_stats = None
+    if a.corners:
+        ours_pts = []
+        for p in a.images:
+            stem = os.path.splitext(os.path.basename(p))[0]
+            rows_csv = [l for l in open(os.path.join(a.corners, stem + ".csv")) if not l.startswith("#")][1:]
+            ours_pts.append(np.array([[float(v) for v in l.split(",")[1:3]] for l in rows_csv], np.float32))
+        cv_ours = calibrate(objp, [q.reshape(-1, 1, 2) for q in ours_pts], size, 0)
+        runs.append(("our corners", cv_ours))
+        diffs = []
+        for q, c in zip(ours_pts, imgp):
+            c = c.reshape(-1, 2)
+            for p in q:
+                k = int(np.argmin(((c - p) ** 2).sum(axis=1)))
+                diffs.append(p - c[k])
+        diffs = np.array(diffs)
+        mean = diffs.mean(axis=0)
+        corner_stats = {"mean_dx_px": float(mean[0]), "mean_dy_px": float(mean[1]),
+                        "rms_2d_px": float(np.sqrt(((diffs - mean) ** 2).sum(axis=1).mean())),
+                        "max_px": float(np.sqrt((diffs ** 2).sum(axis=1)).max())}
     rows = []
-    for label, cv in (("default", cv_default), ("fx = fy", cv_square)):
+    for label, cv in runs:
         for name in ("fx", "cx", "cy"):
             comb = math.hypot(ours["sigma"][name], cv["sigma"][name])
             rows.append({
@@ -110,18 +140,23 @@ def main() -> int:
     }
     if a.json:
         print(json.dumps({"images": len(a.images), "ours": ours, "opencv_default": cv_default,
-                          "opencv_fix_aspect": cv_square, "rows": rows, "checks": checks}, indent=1))
+                          "opencv_fix_aspect": cv_square, "opencv_on_our_corners": dict(runs).get("our corners"),
+                          "corners_ours_minus_opencv": corner_stats, "rows": rows, "checks": checks}, indent=1))
     else:
         print(f"chessboard 9x6, {len(a.images)} images {size[0]} x {size[1]} px: boards found "
               f"ours {ours['boards']}, OpenCV {sum(found)}")
-        print(f"{'OpenCV run':<9} {'':>3} {'ours':>10} {'± σ':>7} {'OpenCV':>10} {'± σ':>7} {'d/comb':>7}")
+        print(f"{'OpenCV run':<11} {'':>3} {'ours':>10} {'± σ':>7} {'OpenCV':>10} {'± σ':>7} {'d/comb':>7}")
         for r in rows:
-            print(f"{r['opencv']:<9} {r['name']:>3} {r['ours']:>10.3f} {r['ours_sigma']:>7.3f} "
+            print(f"{r['opencv']:<11} {r['name']:>3} {r['ours']:>10.3f} {r['ours_sigma']:>7.3f} "
                   f"{r['opencv_value']:>10.3f} {r['opencv_sigma']:>7.3f} {r['d_over_combined']:>7.2f}")
         print(f"OpenCV default: fy {cv_default['fy']:.3f} ± {cv_default['sigma']['fy']:.3f}; "
               f"k1 k2 p1 p2 k3 {' '.join(f'{v:.4f}' for v in cv_default['dist'])}")
         print(f"RMS reprojection error (px): ours {ours['rms_px']:.4f}, OpenCV default "
               f"{cv_default['rms_px']:.4f}, OpenCV fx = fy {cv_square['rms_px']:.4f}")
+        if corner_stats:
+            print(f"OpenCV on our corners: RMS {dict(runs)['our corners']['rms_px']:.4f} px; our corners - "
+                  f"OpenCV's: mean ({corner_stats['mean_dx_px']:+.4f}, {corner_stats['mean_dy_px']:+.4f}) px, "
+                  f"RMS about it {corner_stats['rms_2d_px']:.4f} px 2-D, max {corner_stats['max_px']:.3f} px")
         for k, v in checks.items():
             print(f"  {k}: {'yes' if v else 'NO'}")
     return 0 if all(checks.values()) else 1

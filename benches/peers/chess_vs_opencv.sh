@@ -8,7 +8,8 @@
 # calib_vs_opencv.sh, same pins) and installs opencv-python-headless and numpy into it (PyPI
 # only). Then `cargo build --release --bin orient` and
 #   target/release/orient calibrate --target chessboard:9x6:1 --json DIR/*.jpg
-# (square = 1: lengths in squares, pixel units), and benches/peers/chess_opencv.py runs
+# (square = 1: lengths in squares, pixel units) and `orient detect` (our corners as CSV, for
+# OpenCV's calibration on our corners), and benches/peers/chess_opencv.py runs
 # cv2.findChessboardCorners + cv2.cornerSubPix + cv2.calibrateCameraExtended on the same
 # images and prints the table (conventions: its docstring).
 # --data: the image folder (default $ORIENT_SHARED_DATA/opencv-chess or ../shared/data/...);
@@ -74,7 +75,13 @@ if ! "$ROOT/target/release/orient" calibrate --target chessboard:9x6:1 --json "$
   exit 1
 fi
 
+if ! "$ROOT/target/release/orient" detect --target chessboard:9x6 --overwrite --out "$OUT/corners" \
+      "${IMAGES[@]}" 2>>"$OUT/ours.stderr"; then
+  say "orient detect failed, see $OUT/ours.stderr"
+  exit 1
+fi
+
 # (c) the peer, and both from this one run
-ARGS=("$OUT/ours.json" "${IMAGES[@]}")
+ARGS=(--corners "$OUT/corners" "$OUT/ours.json" "${IMAGES[@]}")
 [ "$JSON" = 0 ] || ARGS=(--json "${ARGS[@]}")
 "$PYTHON" "$HERE/chess_opencv.py" "${ARGS[@]}"

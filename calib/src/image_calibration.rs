@@ -41,6 +41,7 @@
 //! (`x_mm = (x_px + 0.5) · pitch`, [`crate::targets::grey`]).
 
 pub use crate::error::ImageCalibrationError;
+pub use crate::target_range::{RangeTarget, TargetRangeSpec};
 use std::collections::BTreeMap;
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
@@ -65,24 +66,6 @@ pub const RESECTION_OUTLIER_FACTOR: f64 = 8.0;
 pub const MIN_CODED_PER_IMAGE: usize = MIN_RESECTION_POINTS + 2;
 /// Steps of the coarse search for the initial principal distance.
 const FOCAL_SEARCH_STEPS: usize = 40;
-
-/// One target of a range: id (a coded target's id is its code), map position, optional σ
-/// (map units, all axes) and optional unit normal (towards the cameras).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RangeTarget {
-    pub id: u64,
-    pub position: Point3<f64>,
-    pub sigma: Option<f64>,
-    pub normal: Option<Vector3<f64>>,
-}
-
-/// A user's target range (`orient_io::target_range_file`): targets and the radius of their
-/// central dots (map units), for the eccentricity correction.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TargetRangeSpec {
-    pub targets: Vec<RangeTarget>,
-    pub radius: Option<f64>,
-}
 
 /// How the datum is defined.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

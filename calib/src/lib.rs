@@ -50,6 +50,7 @@ pub mod range;
 pub mod report;
 pub mod resection;
 pub mod sensor_orientation;
+pub mod target_range;
 pub mod targets;
 
 pub use check_points::{

@@ -9,7 +9,7 @@ use super::detect::{detect_targets, CentreMethod, DetectOptions};
 use super::grey::GreyImage;
 use super::pm_sheet::{detect_pm_sheet, SheetOptions, SheetStatus};
 use crate::error::CalibError;
-use crate::image_calibration::TargetRangeSpec;
+use crate::target_range::TargetRangeSpec;
 
 /// One detected point.
 #[derive(Debug, Clone, Copy, PartialEq)]

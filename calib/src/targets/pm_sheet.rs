@@ -31,7 +31,7 @@ use super::detect::{detect_targets, DetectOptions, Threshold};
 use super::grey::GreyImage;
 use crate::error::CalibError;
 use crate::homography::homography;
-use crate::image_calibration::TargetRangeSpec;
+use crate::target_range::TargetRangeSpec;
 
 /// Scales of the mark ring (× the dot's semi-axes).
 pub const MARK_SCALES: [f64; 12] = [1.8, 2.0, 2.2, 2.4, 2.6, 2.8, 3.0, 3.3, 3.6, 3.9, 4.2, 4.5];
