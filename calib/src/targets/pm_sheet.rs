@@ -11,15 +11,18 @@
 //!    merged, elongated, not elliptic, asymmetric, too small or large) remove the arc segments
 //!    and the clutter.
 //! 2. **Marks**: around every dot the inverted image is sampled on the dot's ellipse scaled by
-//!    `s ∈ ` [`MARK_SCALES`] (the arcs' band); samples above the dot's half level (background
-//!    + peak / 2) are dark paint. An ordinary dot has no dark run at any scale; a mark has `k`
-//!    runs (`k` = 1…4) at most scales. The mark with `k` runs is target `1000 + k`; an image
-//!    needs each of the four exactly once.
+//!    `s ∈ ` [`MARK_SCALES`] (the arcs' band); samples above the dot's half level
+//!    (`background + peak / 2`) are dark paint. An ordinary dot has no dark run at any scale;
+//!    a mark has `k` runs (`k` = 1…4) at most scales (at least 3 of them, more than half as
+//!    many as show none). The mark with `k` runs is target `1000 + k`. An image needs at least
+//!    one candidate per `k`; every choice of one candidate per `k` is tried (a dot at the
+//!    sheet's edge may show one dark run against the floor) and the choice that identifies the
+//!    most dots (step 3) is kept, when it identifies at least half of them.
 //! 3. **Identification**: the homography sheet → image from the four marks
 //!    ([`crate::homography`]) projects every range target; a dot is the target whose
 //!    projection is nearest, within 0.3 × the projected distance to that target's nearest
 //!    neighbour, unique both ways. The homography is refitted on all identified dots and the
-//!    matching repeated with a gate of 0.2 × (lens distortion is left for the adjustment).
+//!    matching repeated with a gate of 0.2 (lens distortion is left for the adjustment).
 //!
 //! Pixel convention: integers at pixel centres ([`super::grey`]).
 
