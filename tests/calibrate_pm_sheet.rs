@@ -147,6 +147,12 @@ fn calibration_from_the_photographs_matches_dbat_from_photomodelers_marks() {
         "--json".into(),
     ];
     args.extend(d.images.iter().map(|p| p.display().to_string()));
+    // An image without the sheet (the same size, blank paper) is named and left out.
+    let blank = dir.join("blank.png");
+    image::GrayImage::from_pixel(2272, 1704, image::Luma([200]))
+        .save(&blank)
+        .unwrap();
+    args.push(blank.display().to_string());
     let out = orient(&args);
     assert!(
         out.status.success(),
@@ -156,7 +162,10 @@ fn calibration_from_the_photographs_matches_dbat_from_photomodelers_marks() {
     let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(common::undocumented_keys(&doc, "calibrate").is_empty());
     assert_eq!(doc["images"].as_array().unwrap().len(), 21);
-    assert!(doc["excluded_images"].as_array().unwrap().is_empty());
+    let excluded = doc["excluded_images"].as_array().unwrap();
+    assert_eq!(excluded.len(), 1);
+    assert!(excluded[0]["name"].as_str().unwrap().ends_with("blank.png"));
+    assert!(excluded[0]["reason"].as_str().unwrap().contains("no dots"));
     let cam = &doc["cameras"][0];
     // dbat/dbatexports/camcal-dbatreport-model1.txt (from PhotoModeler's marks, σ 0.1 px).
     for (key, dbat, dbat_sigma) in [

@@ -87,6 +87,11 @@ pub struct SheetPoint {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum SheetStatus {
     Oriented,
+    /// The detector found no dot at all (its threshold met nothing): `candidates` blobs, all
+    /// rejected or too small.
+    NoDots {
+        candidates: usize,
+    },
     /// The marks found, by number of arcs (index k − 1: how many dots had k arcs).
     MarksNotFound {
         found: [usize; 4],
@@ -97,6 +102,10 @@ impl std::fmt::Display for SheetStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SheetStatus::Oriented => write!(f, "oriented"),
+            SheetStatus::NoDots { candidates } => write!(
+                f,
+                "no dots found ({candidates} blob(s) above the adaptive threshold, none a dot)"
+            ),
             SheetStatus::MarksNotFound { found } => write!(
                 f,
                 "the four reference marks were not found once each (marks with 1–4 arcs: {:?})",
@@ -276,7 +285,23 @@ pub fn detect_pm_sheet(
         },
         ..options.detect
     };
-    let found = detect_targets(&inv, name, &detect)?;
+    let found = match detect_targets(&inv, name, &detect) {
+        Ok(found) => found,
+        // An image without the sheet is reported and left out, not the end of a calibration.
+        Err(CalibError::NoTargets { candidates, .. }) => {
+            return Ok(SheetDetection {
+                image: name.to_string(),
+                width: image.width(),
+                height: image.height(),
+                dots: 0,
+                rejected_blobs: 0,
+                status: SheetStatus::NoDots { candidates },
+                points: Vec::new(),
+                unidentified: 0,
+            })
+        }
+        Err(e) => return Err(e),
+    };
     let mut result = SheetDetection {
         image: name.to_string(),
         width: found.width,
