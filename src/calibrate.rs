@@ -2,9 +2,10 @@
 //! images of a target range — read the range file (`orient_io::target_range_file`), read every
 //! image and detect its targets (`orient_calib::targets`, images in parallel, one progress line
 //! per image on stderr), identify, orient, self-calibrate and correct the eccentricity
-//! (`orient_calib::image_calibration`); or, with `--target chessboard:COLSxROWS:SQUARE`, find
-//! the board in every image and calibrate on its corners (images without the board are named
-//! and left out), then print the report (or JSON) and optionally write
+//! (`orient_calib::image_calibration`); or, with `--target chessboard:COLSxROWS:SQUARE` /
+//! `--target pm-sheet`, find the board / the sheet in every image and calibrate on its
+//! identified corners / dots (images without it are named and left out), then print the
+//! report (or JSON) and optionally write
 //! the report and an OpenCV YAML calibration (a refit on a dense grid,
 //! `orient_calib::model_conversion`, whose RMS and maximum residual are printed).
 //!
@@ -94,7 +95,7 @@ pub struct CalibrateArgs {
 }
 
 /// Sigma of a chessboard corner or a sheet's dot (px) when `--sigma-px` is not given.
-const CHESSBOARD_SIGMA_PX: f64 = 0.1;
+const CORNER_OR_DOT_SIGMA_PX: f64 = 0.1;
 
 /// Reads one image and finds the chessboard in it; errors name the file.
 pub fn detect_board_file(path: &Path, board: &Chessboard) -> Result<ChessboardDetection> {
@@ -171,7 +172,7 @@ fn options(args: &CalibrateArgs) -> ImageCalibrationOptions {
         focal_mm: args.focal_mm,
         sigma_px: args.sigma_px.unwrap_or(match args.target {
             TargetDesign::RingCoded => ImageCalibrationOptions::default().sigma_px,
-            TargetDesign::Chessboard(_) | TargetDesign::PmSheet => CHESSBOARD_SIGMA_PX,
+            TargetDesign::Chessboard(_) | TargetDesign::PmSheet => CORNER_OR_DOT_SIGMA_PX,
         }),
         datum: match args.datum {
             DatumArg::Control => Datum::Control,

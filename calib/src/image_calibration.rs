@@ -3,7 +3,8 @@
 //! adjustment ([`Network`]) → perspective eccentricity correction → final adjustment.
 //!
 //! ## Pipeline ([`calibrate_measured`]; [`calibrate_from_detections`] for detected targets,
-//! [`calibrate_chessboards`] for chessboard corners, every one identified by its number)
+//! [`calibrate_chessboards`] for chessboard corners and [`calibrate_sheets`] for the
+//! PhotoModeler-style sheet's dots, every one identified by the detector)
 //!
 //! 1. **Coded targets** identify themselves: a detection with code `k` is the range target
 //!    with id `k` ([`TargetRangeSpec`]).
