@@ -1,8 +1,11 @@
-//! `orient calibrate --range RANGE IMAGES...`: camera calibration from images of a target
-//! range — read the range file (`orient_io::target_range_file`), read every image and detect
-//! its targets (`orient_calib::targets`, images in parallel, one progress line per image on
-//! stderr), identify, orient, self-calibrate and correct the eccentricity
-//! (`orient_calib::image_calibration`), then print the report (or JSON) and optionally write
+//! `orient calibrate [--target DESIGN] [--range RANGE] IMAGES...`: camera calibration from
+//! images of a target range — read the range file (`orient_io::target_range_file`), read every
+//! image and detect its targets (`orient_calib::targets`, images in parallel, one progress line
+//! per image on stderr), identify, orient, self-calibrate and correct the eccentricity
+//! (`orient_calib::image_calibration`); or, with `--target chessboard:COLSxROWS:SQUARE` /
+//! `--target pm-sheet`, find the board / the sheet in every image and calibrate on its
+//! identified corners / dots (images without it are named and left out), then print the
+//! report (or JSON) and optionally write
 //! the report and an OpenCV YAML calibration (a refit on a dense grid,
 //! `orient_calib::model_conversion`, whose RMS and maximum residual are printed).
 //!
@@ -15,9 +18,16 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use orient_ba::models::camera::io;
 use orient_calib::calibration_output::{frame_camera, opencv_export};
-use orient_calib::image_calibration::{calibrate_from_detections, Datum, ImageCalibrationOptions};
+use orient_calib::image_calibration::{
+    calibrate_chessboards, calibrate_from_detections, calibrate_sheets, Datum,
+    ImageCalibrationOptions, TargetRangeSpec,
+};
 use orient_calib::model_conversion::{OpenCvCamera, Refit};
-use orient_calib::targets::{detect_targets, DetectOptions, Detections, GreyImage, RejectReason};
+use orient_calib::targets::{
+    detect_chessboard, detect_pm_sheet, detect_targets, Chessboard, ChessboardDetection,
+    ChessboardOptions, DetectOptions, Detections, GreyImage, RejectReason, SheetDetection,
+    SheetOptions, TargetDesign,
+};
 use orient_io::calibration_json::CalibrationJson;
 use orient_io::output_dir::AdjustmentOutputs;
 use rayon::prelude::*;
@@ -34,10 +44,18 @@ pub enum DatumArg {
 /// The command line of `orient calibrate`.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
-    /// The target range: `id x y z [σ [nx ny nz]]` per line, metres (coded targets have the
-    /// ids of their codes; targets with a σ are weighted control), `radius R` for the dots.
+    /// The target design: `ring-coded` (needs `--range`), `pm-sheet` (the PhotoModeler-style
+    /// sheet of black dots with four arc-marked dots 1001–1004; `--range` gives every dot's
+    /// sheet coordinates, the marks with a σ as control) or `chessboard:COLSxROWS[:SQUARE]`
+    /// (inner corners per row × per column as OpenCV counts them, the square's side in the
+    /// units wanted for the poses; 1 when not given).
+    #[arg(long, value_name = "DESIGN", default_value = "ring-coded")]
+    pub target: TargetDesign,
+    /// The target range of `ring-coded`: `id x y z [σ [nx ny nz]]` per line, metres (coded
+    /// targets have the ids of their codes; targets with a σ are weighted control), `radius R`
+    /// for the dots.
     #[arg(long, value_name = "RANGE_FILE")]
-    pub range: PathBuf,
+    pub range: Option<PathBuf>,
     /// The images (8- or 16-bit PNG, TIFF, JPEG), all of one camera (pixel centres at integer
     /// coordinates: docs/conventions.md §Pixels).
     #[arg(required = true, value_name = "IMAGES")]
@@ -50,9 +68,10 @@ pub struct CalibrateArgs {
     /// (docs/conventions.md §Camera).
     #[arg(long, value_name = "F")]
     pub focal_mm: Option<f64>,
-    /// A-priori σ of a measured target centre, per axis (px).
-    #[arg(long, value_name = "PX", default_value_t = ImageCalibrationOptions::default().sigma_px)]
-    pub sigma_px: f64,
+    /// A-priori σ of a measured target centre, per axis (px); default 0.02 for ring-coded
+    /// targets, 0.1 for chessboard corners and sheet dots.
+    #[arg(long, value_name = "PX")]
+    pub sigma_px: Option<f64>,
     /// Also estimate the affinity B1, B2 (docs/conventions.md §Camera).
     #[arg(long)]
     pub affinity: bool,
@@ -74,6 +93,36 @@ pub struct CalibrateArgs {
     pub opencv_yaml: Option<PathBuf>,
     #[command(flatten)]
     pub output: OutputArgs,
+}
+
+/// Sigma of a chessboard corner or a sheet's dot (px) when `--sigma-px` is not given.
+const CORNER_OR_DOT_SIGMA_PX: f64 = 0.1;
+
+/// Reads one image and finds the chessboard in it; errors name the file.
+pub fn detect_board_file(path: &Path, board: &Chessboard) -> Result<ChessboardDetection> {
+    let name = path.display().to_string();
+    let image = GreyImage::open(path)?;
+    Ok(detect_chessboard(
+        &image,
+        &name,
+        board,
+        &ChessboardOptions::default(),
+    )?)
+}
+
+/// Reads one image and finds the PhotoModeler-style sheet of `range` in it; errors name the
+/// file.
+pub fn detect_sheet_file(path: &Path, range: &TargetRangeSpec) -> Result<SheetDetection> {
+    let name = path.display().to_string();
+    let image = GreyImage::open(path)?;
+    let d = detect_pm_sheet(&image, &name, range, &SheetOptions::default())?;
+    tracing::info!(
+        "{name}: {} dots, {} identified ({})",
+        d.dots,
+        d.points.len(),
+        d.status
+    );
+    Ok(d)
 }
 
 /// Reads one image and detects its targets; errors name the file.
@@ -122,7 +171,10 @@ fn options(args: &CalibrateArgs) -> ImageCalibrationOptions {
     let mut options = ImageCalibrationOptions {
         pixel_mm: args.pixel_mm.unwrap_or(1.0),
         focal_mm: args.focal_mm,
-        sigma_px: args.sigma_px,
+        sigma_px: args.sigma_px.unwrap_or(match args.target {
+            TargetDesign::RingCoded => ImageCalibrationOptions::default().sigma_px,
+            TargetDesign::Chessboard(_) | TargetDesign::PmSheet => CORNER_OR_DOT_SIGMA_PX,
+        }),
         datum: match args.datum {
             DatumArg::Control => Datum::Control,
             DatumArg::Free => Datum::Inner,
@@ -143,19 +195,58 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     if args.images.is_empty() {
         bail!("no images given");
     }
-    let range = orient_io::target_range_file::read_target_range(&args.range)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
         .context("worker threads")?;
-    let detections = pool.install(|| detect_all(&args.images, false))?;
-    let calibration = pool
-        .install(|| {
-            calibrate_from_detections(&range, &detections, &options(args), &mut |line| {
-                tracing::info!("{line}")
-            })
-        })
-        .with_context(|| format!("calibration on `{}`", args.range.display()))?;
+    let mut log = |line: &str| tracing::info!("{line}");
+    let (calibration, range_name) = match (&args.target, &args.range) {
+        (TargetDesign::RingCoded, None) => bail!("--target ring-coded needs --range RANGE_FILE"),
+        (TargetDesign::RingCoded, Some(path)) => {
+            let range = orient_io::target_range_file::read_target_range(path)?;
+            let detections = pool.install(|| detect_all(&args.images, false))?;
+            let calibration = pool
+                .install(|| {
+                    calibrate_from_detections(&range, &detections, &options(args), &mut log)
+                })
+                .with_context(|| format!("calibration on `{}`", path.display()))?;
+            (calibration, path.display().to_string())
+        }
+        (TargetDesign::PmSheet, None) => {
+            bail!("--target pm-sheet needs --range RANGE_FILE (the sheet's dots)")
+        }
+        (TargetDesign::PmSheet, Some(path)) => {
+            let range = orient_io::target_range_file::read_target_range(path)?;
+            let detections: Vec<SheetDetection> = pool.install(|| {
+                args.images
+                    .par_iter()
+                    .map(|p| detect_sheet_file(p, &range))
+                    .collect::<Result<_>>()
+            })?;
+            let calibration = pool
+                .install(|| calibrate_sheets(&range, &detections, &options(args), &mut log))
+                .with_context(|| format!("calibration on `{}`", path.display()))?;
+            (calibration, path.display().to_string())
+        }
+        (TargetDesign::Chessboard(board), range) => {
+            if range.is_some() {
+                bail!(
+                    "--range is for ring-coded targets; a chessboard's corners come from --target"
+                );
+            }
+            let detections: Vec<ChessboardDetection> = pool.install(|| {
+                args.images
+                    .par_iter()
+                    .map(|path| detect_board_file(path, board))
+                    .collect::<Result<_>>()
+            })?;
+            let name = format!("chessboard {}x{}", board.cols, board.rows);
+            let calibration = pool
+                .install(|| calibrate_chessboards(board, &detections, &options(args), &mut log))
+                .with_context(|| format!("calibration on the {name}"))?;
+            (calibration, name)
+        }
+    };
     let export = match args.opencv_yaml {
         Some(_) => Some(opencv_export(&calibration).context("conversion to the OpenCV model")?),
         None => None,
@@ -165,7 +256,6 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
     }
     let refit = export.as_ref().map(|e| &e.refit);
     let seconds = start.elapsed().as_secs_f64();
-    let range_name = args.range.display().to_string();
     let document = CalibrationJson::new(
         &calibration,
         &range_name,
@@ -192,7 +282,7 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
             json: &value,
             report: &text,
         };
-        write_results(args, &outputs, refit)?;
+        write_results(args, &range_name, &outputs, refit)?;
     }
     if args.json {
         println!("{value}");
@@ -210,11 +300,12 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
 /// format that cannot be written leaves nothing behind.
 fn write_results(
     args: &CalibrateArgs,
+    range_name: &str,
     outputs: &AdjustmentOutputs<'_>,
     refit: Option<&Refit<OpenCvCamera>>,
 ) -> Result<()> {
-    let title = format!("orient calibrate: {}", args.range.display());
-    args.output.write(&title, outputs)?;
+    args.output
+        .write(&format!("orient calibrate: {range_name}"), outputs)?;
     if let Some(path) = &args.report {
         orient_io::write_atomically(path, outputs.report.as_bytes())?;
     }

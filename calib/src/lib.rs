@@ -40,6 +40,7 @@ pub mod check_points;
 pub mod distortion_curves;
 pub mod error;
 pub mod georef;
+pub mod homography;
 pub mod image_calibration;
 pub mod init;
 pub mod intersection;
@@ -50,6 +51,7 @@ pub mod report;
 pub mod resection;
 pub mod sensor_orientation;
 pub mod snooping;
+pub mod target_range;
 pub mod targets;
 
 pub use check_points::{
