@@ -99,6 +99,7 @@ pub fn run(
         selection: options.selection,
         zupt: options.zupt,
         output_interval_s: options.output_interval_s,
+        gnss_outages: &options.gnss_outages,
     };
     let document = summary.json();
     if json {

@@ -20,6 +20,7 @@ mod demo;
 mod georef;
 mod gnss_ins_args;
 mod ins;
+mod outage_arg;
 mod output_args;
 mod progress;
 mod simulate;
@@ -126,6 +127,11 @@ enum Command {
         /// docs/conventions.md §KF-GINS).
         #[arg(long, value_name = "P", value_parser = ins::gate_probability)]
         gate: Option<f64>,
+        /// Withhold the GNSS measurements in `START:END`, seconds from the first IMU epoch
+        /// processed (repeatable), and report the solution's antenna error at the withheld
+        /// fixes, forward and (with `--smooth`) smoothed.
+        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = outage_arg::outage)]
+        gnss_outages: Vec<(f64, f64)>,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
@@ -170,7 +176,7 @@ enum Command {
         #[arg(long, default_value_t = InsSimulationSpec::default().seed)]
         seed: u64,
         /// GNSS outage `START:END` in seconds from the start (repeatable).
-        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = simulate::outage)]
+        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = outage_arg::outage)]
         gnss_outages: Vec<(f64, f64)>,
     },
     /// Direct georeferencing (seed eq. 7) of a project's image points from GPS/INS
@@ -312,6 +318,7 @@ fn run(cli: Cli) -> Result<()> {
             output_interval,
             week,
             gate,
+            gnss_outages,
             json,
             html,
         } => ins::run(
@@ -326,6 +333,7 @@ fn run(cli: Cli) -> Result<()> {
                 smooth,
                 zupt,
                 output_interval_s: output_interval,
+                gnss_outages,
             },
             week,
             gate,

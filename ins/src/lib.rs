@@ -27,7 +27,8 @@
 //! * [`integration`] — the GNSS/INS forward filter (closed loop, lever arm, ZUPT, χ² gate);
 //! * [`gate`] — the χ² gate and its re-acquisition after a run of refusals;
 //! * [`smoother`] — the RTS smoother over it and the solution at every epoch;
-//! * [`zupt`] — stillness detection for automatic zero-velocity updates.
+//! * [`zupt`] — stillness detection for automatic zero-velocity updates;
+//! * [`withheld`] — GNSS outages imposed on a run and a solution's errors at GNSS fixes.
 //!
 //! ## Conventions
 //!
@@ -56,6 +57,7 @@ pub mod smoother;
 pub mod time;
 pub mod tmerc;
 pub mod trajectory;
+pub mod withheld;
 pub mod zupt;
 
 pub use alignment::{coarse_alignment, heading_from_velocity, AlignmentError};

@@ -18,14 +18,16 @@ use crate::integration::{
 };
 use crate::progress::{ignore_progress, ProgressFn};
 use crate::smoother::{forward_solution, smooth_with_progress, SolutionEpoch};
+use crate::sensors::GnssFix;
 use crate::time::GpsTime;
+use crate::withheld::{antenna_errors, withhold, FixError};
 use crate::zupt::ZuptDetector;
 use crate::ImuIncrement;
 use crate::InsError;
 
 /// What a processing run does beyond the filter's own settings (which come with the data, e.g.
 /// from a KF-GINS configuration). The defaults are those of `orient ins`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ProcessingOptions {
     /// The error-state blocks (default [`StateSelection::AIMS`], the seed's 21 states).
     pub selection: StateSelection,
@@ -36,6 +38,10 @@ pub struct ProcessingOptions {
     /// Keep one epoch per this interval (s): the first at or after each multiple of it; 0 (the
     /// default) keeps every epoch.
     pub output_interval_s: f64,
+    /// GNSS outages imposed on the run, `[start, end)` s from the first IMU epoch: the GNSS
+    /// measurements in them are withheld from the filter and the solution is compared with the
+    /// withheld fixes ([`crate::withheld`]). Default none.
+    pub gnss_outages: Vec<(f64, f64)>,
 }
 
 impl Default for ProcessingOptions {
@@ -45,6 +51,7 @@ impl Default for ProcessingOptions {
             smooth: false,
             zupt: false,
             output_interval_s: 0.0,
+            gnss_outages: Vec::new(),
         }
     }
 }
@@ -72,14 +79,21 @@ pub struct Processed {
     pub epochs: Vec<SolutionEpoch>,
     /// Whether `epochs` are RTS smoothed.
     pub smoothed: bool,
+    /// The position fixes withheld by [`ProcessingOptions::gnss_outages`].
+    pub withheld: Vec<GnssFix>,
+    /// The forward solution's antenna error at each withheld fix.
+    pub withheld_forward: Vec<FixError>,
+    /// The smoothed solution's antenna error at each withheld fix (with the smoother).
+    pub withheld_smoothed: Option<Vec<FixError>>,
     /// Wall-clock time of the forward filter (s).
     pub forward_seconds: f64,
     /// Wall-clock time of the smoother (or of the forward solution) and the decimation (s).
     pub smooth_seconds: f64,
 }
 
-/// Runs the forward filter from `initial` over `imu` with `measurements` (and the smoother when
-/// `options.smooth`), and keeps the epochs of `options.output_interval_s`.
+/// Runs the forward filter from `initial` over `imu` with `measurements` less those in
+/// `options.gnss_outages` (and the smoother when `options.smooth`), compares the solutions with
+/// the withheld fixes, and keeps the epochs of `options.output_interval_s`.
 pub fn process(
     integration: &IntegrationOptions,
     initial: &InitialState,
@@ -109,21 +123,37 @@ pub fn process_with_progress(
     progress: &mut ProgressFn<'_>,
 ) -> Result<Processed, InsError> {
     let filter_options = options.filter_options(integration);
+    let (used, withheld) = withhold(measurements, initial.state.time, &options.gnss_outages);
     let filter_clock = Instant::now();
-    let pass = run_forward_with_progress(&filter_options, initial, imu, measurements, progress)?;
+    let pass = run_forward_with_progress(&filter_options, initial, imu, &used, progress)?;
     let forward_seconds = filter_clock.elapsed().as_secs_f64();
     let smooth_clock = Instant::now();
-    let solution = if options.smooth {
-        smooth_with_progress(&pass, progress)?
-    } else {
-        forward_solution(&pass)
+    let lever = pass.final_sensors.lever_arm_in_body;
+    let errors_at_withheld = |epochs: &[SolutionEpoch]| {
+        antenna_errors(&pass.ellipsoid, epochs, &lever, &withheld)
     };
-    let epochs = decimate(solution.epochs(&pass), options.output_interval_s);
+    let forward = forward_solution(&pass);
+    let mut withheld_forward = Vec::new();
+    if !withheld.is_empty() {
+        withheld_forward = errors_at_withheld(&forward.epochs(&pass).collect::<Vec<_>>());
+    }
+    let (epochs, withheld_smoothed) = if options.smooth {
+        let all: Vec<SolutionEpoch> = smooth_with_progress(&pass, progress)?
+            .epochs(&pass)
+            .collect();
+        let at_withheld = errors_at_withheld(&all);
+        (decimate(all.into_iter(), options.output_interval_s), Some(at_withheld))
+    } else {
+        (decimate(forward.epochs(&pass), options.output_interval_s), None)
+    };
     let smooth_seconds = smooth_clock.elapsed().as_secs_f64();
     Ok(Processed {
         pass,
         epochs,
         smoothed: options.smooth,
+        withheld,
+        withheld_forward,
+        withheld_smoothed,
         forward_seconds,
         smooth_seconds,
     })

@@ -15,6 +15,7 @@ use orient_ins::processing::{
 };
 use orient_ins::progress::{ignore_progress, ProgressFn, StepCounter};
 use orient_ins::smoother::SolutionEpoch;
+use orient_ins::withheld::horizontal_rms_max;
 use orient_ins::{GpsTime, ImuIncrement, NavState, ARCSEC};
 use serde::Serialize;
 
@@ -280,6 +281,8 @@ pub struct InsSummary<'a> {
     pub selection: StateSelection,
     pub zupt: bool,
     pub output_interval_s: f64,
+    /// The imposed GNSS outages (s from the first IMU epoch).
+    pub gnss_outages: &'a [(f64, f64)],
 }
 
 /// One sensor block of the JSON summary.
@@ -330,6 +333,21 @@ pub struct ReacquisitionJson {
     pub refused: usize,
     pub refused_s: f64,
     pub nis: f64,
+}
+
+/// The imposed GNSS outages and the solution's antenna errors at the withheld fixes in the
+/// JSON summary (`--gnss-outage`).
+#[derive(Debug, Clone, Serialize)]
+pub struct WithheldJson {
+    /// `[start, end)` s from the first IMU epoch.
+    pub outages_s: Vec<[f64; 2]>,
+    pub fixes: usize,
+    /// Horizontal RMS and largest horizontal error of the forward solution (m).
+    pub forward_horizontal_rms_m: Option<f64>,
+    pub forward_horizontal_max_m: Option<f64>,
+    /// The same of the smoothed solution (with `--smooth`).
+    pub smoothed_horizontal_rms_m: Option<f64>,
+    pub smoothed_horizontal_max_m: Option<f64>,
 }
 
 /// The name of a measurement kind in summaries.
@@ -385,6 +403,8 @@ pub struct InsSummaryJson {
     pub zupt_velocity_rms_ned_m_per_s: [f64; 3],
     pub sensors: std::collections::BTreeMap<String, SensorJson>,
     pub last_epoch: Option<LastEpochJson>,
+    /// Imposed GNSS outages (`None` without `--gnss-outage`).
+    pub withheld: Option<WithheldJson>,
     pub smoothed: bool,
     pub epochs_written: usize,
     /// The output interval (s; 0: every IMU epoch).
@@ -449,6 +469,23 @@ impl InsSummary<'_> {
 
     fn file_names(&self) -> [String; 3] {
         [&self.files.nav, &self.files.sbet, &self.files.smrmsg].map(|p| p.display().to_string())
+    }
+
+    fn withheld(&self) -> Option<WithheldJson> {
+        if self.gnss_outages.is_empty() {
+            return None;
+        }
+        let p = self.processed;
+        let forward = horizontal_rms_max(&p.withheld_forward);
+        let smoothed = p.withheld_smoothed.as_deref().and_then(horizontal_rms_max);
+        Some(WithheldJson {
+            outages_s: self.gnss_outages.iter().map(|&(a, b)| [a, b]).collect(),
+            fixes: p.withheld.len(),
+            forward_horizontal_rms_m: forward.map(|f| f.0),
+            forward_horizontal_max_m: forward.map(|f| f.1),
+            smoothed_horizontal_rms_m: smoothed.map(|s| s.0),
+            smoothed_horizontal_max_m: smoothed.map(|s| s.1),
+        })
     }
 
     /// The JSON summary.
@@ -522,6 +559,7 @@ impl InsSummary<'_> {
             zupt_velocity_rms_ned_m_per_s: zupt.innovation_rms_ned,
             sensors,
             last_epoch,
+            withheld: self.withheld(),
             smoothed: self.processed.smoothed,
             epochs_written: self.processed.epochs.len(),
             output_interval_s: self.output_interval_s,
@@ -632,6 +670,24 @@ impl InsSummaryJson {
                 t,
                 "σ at the last epoch: position N {:.4} E {:.4} D {:.4} m, roll {:.2}″ pitch {:.2}″ heading {:.2}″",
                 p[0], p[1], p[2], a[0], a[1], a[2]
+            );
+        }
+        if let Some(w) = &self.withheld {
+            let outages: Vec<String> = w
+                .outages_s
+                .iter()
+                .map(|[a, b]| format!("{a}–{b}"))
+                .collect();
+            let m = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
+            let _ = writeln!(
+                t,
+                "imposed GNSS outages {} s: {} fixes withheld; antenna error at them, horizontal RMS (max): forward {} ({}) m, smoothed {} ({}) m",
+                outages.join(", "),
+                w.fixes,
+                m(w.forward_horizontal_rms_m),
+                m(w.forward_horizontal_max_m),
+                m(w.smoothed_horizontal_rms_m),
+                m(w.smoothed_horizontal_max_m)
             );
         }
         let _ = writeln!(

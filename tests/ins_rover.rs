@@ -1,0 +1,218 @@
+//! Issue 15 must-show on real data: the UTIAS rover (`../shared/data/rover-utias`, SOURCE.md
+//! there: 200 Hz MEMS IMU, 367 s, RTK-like fixes at 2.2 Hz with ~1 m jumps) processed as
+//! `orient ins --config config.yaml` does it. With all fixes the forward filter and the smoother
+//! follow them (antenna position at the fix times) to ≤ 0.25 m horizontal RMS, the smoother no
+//! worse than the filter; roll and pitch within 3° RMS of `reference.txt`; no NaN in any
+//! output. With three 25 s GNSS outages while the rover moves, the smoother is better than the
+//! filter at the withheld fixes (the peer comparison with pyins is
+//! `benches/peers/ins_rover_vs_pyins.sh`).
+
+mod common;
+
+use std::path::Path;
+
+use orient_ins::integration::Measurement;
+use orient_ins::processing::{process, ProcessingOptions, Processed};
+use orient_ins::sensors::GnssFix;
+use orient_ins::smoother::{forward_solution, SolutionEpoch};
+use orient_ins::withheld::{antenna_errors, horizontal_rms_max};
+use orient_ins::{roll_pitch_heading_from_rot_nav_from_body, GpsTime};
+use orient_io::ins_processing::{read_input, write_solution, InsInput, InsPaths, InsSummary};
+
+/// Outages (s from the first IMU epoch) while the rover moves at 0.3–0.4 m/s.
+const OUTAGES: [(f64, f64); 3] = [(60.0, 85.0), (150.0, 175.0), (260.0, 285.0)];
+
+fn input(config: &Path, out: &Path) -> InsInput {
+    read_input(&InsPaths {
+        config: config.to_path_buf(),
+        imu: None,
+        gnss: None,
+        out: Some(out.to_path_buf()),
+    })
+    .expect("reads the rover data")
+}
+
+fn run(input: &InsInput, outages: &[(f64, f64)]) -> Processed {
+    let options = ProcessingOptions {
+        smooth: true,
+        gnss_outages: outages.to_vec(),
+        ..ProcessingOptions::default()
+    };
+    process(
+        &input.integration,
+        &input.initial,
+        &input.imu,
+        &input.measurements,
+        &options,
+    )
+    .expect("processes the rover data")
+}
+
+fn fixes(input: &InsInput) -> Vec<GnssFix> {
+    input
+        .measurements
+        .iter()
+        .filter_map(|m| match m {
+            Measurement::Position(f) => Some(*f),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Horizontal RMS (m) of `epochs`' antenna at `fixes`.
+fn rms_at(p: &Processed, epochs: &[SolutionEpoch], fixes: &[GnssFix]) -> f64 {
+    let lever = p.pass.final_sensors.lever_arm_in_body;
+    let errors = antenna_errors(&p.pass.ellipsoid, epochs, &lever, fixes);
+    assert!(errors.len() + 2 >= fixes.len(), "fixes in the span");
+    horizontal_rms_max(&errors).expect("errors").0
+}
+
+/// `reference.txt`: time, lat, lon, h, roll, pitch, heading (deg).
+fn reference(path: &Path) -> Vec<(GpsTime, [f64; 3])> {
+    std::fs::read_to_string(path)
+        .expect("reference.txt")
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .map(|x| x.parse().expect("number"))
+                .collect();
+            (GpsTime(v[0]), [v[4], v[5], v[6]])
+        })
+        .collect()
+}
+
+/// RMS of the roll and pitch differences (deg) of `epochs` (the nearest epoch) to `reference`.
+fn roll_pitch_rms(epochs: &[SolutionEpoch], reference: &[(GpsTime, [f64; 3])]) -> [f64; 2] {
+    let (mut sum, mut n) = ([0.0; 2], 0usize);
+    for (t, rph) in reference {
+        let k = epochs.partition_point(|e| e.state.time < *t);
+        let Some(e) = epochs.get(k) else { continue };
+        if k == 0 || (e.state.time - *t).abs() > 0.01 {
+            continue;
+        }
+        let (r, p, _) = roll_pitch_heading_from_rot_nav_from_body(
+            e.state.rot_nav_from_body.to_rotation_matrix().matrix(),
+        );
+        let wrap = |d: f64| (d + 180.0).rem_euclid(360.0) - 180.0;
+        sum[0] += wrap(r.to_degrees() - rph[0]).powi(2);
+        sum[1] += wrap(p.to_degrees() - rph[1]).powi(2);
+        n += 1;
+    }
+    assert!(n > 700, "{n} reference epochs compared");
+    sum.map(|s| (s / n as f64).sqrt())
+}
+
+fn finite(e: &SolutionEpoch) -> bool {
+    let s = &e.state;
+    [s.position.lat, s.position.lon, s.position.height]
+        .iter()
+        .chain(s.vel_in_ned.iter())
+        .chain(s.rot_nav_from_body.coords.iter())
+        .chain(e.sigma.iter())
+        .all(|v| v.is_finite())
+}
+
+fn contains_null(v: &serde_json::Value) -> bool {
+    match v {
+        serde_json::Value::Null => true,
+        serde_json::Value::Array(a) => a.iter().any(contains_null),
+        serde_json::Value::Object(o) => o.values().any(contains_null),
+        _ => false,
+    }
+}
+
+#[test]
+fn the_rover_follows_its_fixes_and_the_reference_attitude() {
+    let Some(config) = common::shared_data("rover-utias/config.yaml") else {
+        return;
+    };
+    let dir = common::scratch_dir("ins-rover");
+    let input = input(&config, &dir);
+    let processed = run(&input, &[]);
+    let pass = &processed.pass;
+    let forward: Vec<SolutionEpoch> = forward_solution(pass).epochs(pass).collect();
+    let smoothed = &processed.epochs;
+    let fixes = fixes(&input);
+    let (rms_forward, rms_smoothed) = (
+        rms_at(&processed, &forward, &fixes),
+        rms_at(&processed, smoothed, &fixes),
+    );
+    let reference = reference(&config.with_file_name("reference.txt"));
+    let (att_forward, att_smoothed) = (
+        roll_pitch_rms(&forward, &reference),
+        roll_pitch_rms(smoothed, &reference),
+    );
+    println!(
+        "rover: antenna at {} fixes, horizontal RMS forward {rms_forward:.3} m, smoothed \
+         {rms_smoothed:.3} m; roll/pitch RMS vs reference forward {:.2}°/{:.2}°, smoothed \
+         {:.2}°/{:.2}°; {} re-acquisitions",
+        fixes.len(),
+        att_forward[0],
+        att_forward[1],
+        att_smoothed[0],
+        att_smoothed[1],
+        pass.reacquisitions.len()
+    );
+    assert!(rms_forward <= 0.25, "forward {rms_forward} m");
+    assert!(
+        rms_smoothed <= rms_forward,
+        "smoothed {rms_smoothed} m vs forward {rms_forward} m"
+    );
+    for a in att_forward.iter().chain(att_smoothed.iter()) {
+        assert!(*a <= 3.0, "roll/pitch RMS {a}° (forward {att_forward:?}, smoothed {att_smoothed:?})");
+    }
+
+    // No NaN anywhere: every epoch of both solutions, the written files and the summary.
+    assert!(forward.iter().chain(smoothed.iter()).all(finite));
+    let files = write_solution(&input, &processed, 0).expect("writes");
+    let nav = std::fs::read_to_string(&files.nav).expect("navresult.nav");
+    assert!(!nav.to_ascii_lowercase().contains("nan"), "NaN in navresult.nav");
+    let summary = InsSummary {
+        input: &input,
+        processed: &processed,
+        files: &files,
+        selection: ProcessingOptions::default().selection,
+        zupt: false,
+        output_interval_s: 0.0,
+        gnss_outages: &[],
+    };
+    // serde_json writes a non-finite number as null; `withheld` is null without outages.
+    let mut json = serde_json::to_value(summary.json()).expect("JSON");
+    json.as_object_mut().expect("object").remove("withheld");
+    assert!(!contains_null(&json), "{json}");
+    for path in [&files.sbet, &files.smrmsg] {
+        let bytes = std::fs::read(path).expect("written");
+        assert!(
+            bytes
+                .chunks_exact(8)
+                .all(|c| f64::from_le_bytes(c.try_into().unwrap()).is_finite()),
+            "{} holds a non-finite number",
+            path.display()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn in_outages_the_smoother_beats_the_filter_at_the_withheld_fixes() {
+    let Some(config) = common::shared_data("rover-utias/config.yaml") else {
+        return;
+    };
+    let dir = common::scratch_dir("ins-rover-outages");
+    let input = input(&config, &dir);
+    let processed = run(&input, &OUTAGES);
+    let (forward, _) = horizontal_rms_max(&processed.withheld_forward).expect("forward");
+    let smoothed = processed.withheld_smoothed.as_deref().expect("smoothed");
+    let (smoothed, smoothed_max) = horizontal_rms_max(smoothed).expect("smoothed");
+    println!(
+        "rover, outages {OUTAGES:?} s: {} fixes withheld; horizontal RMS at them forward \
+         {forward:.3} m, smoothed {smoothed:.3} m (max {smoothed_max:.3} m)",
+        processed.withheld.len()
+    );
+    assert!(processed.withheld.len() > 150);
+    assert_eq!(processed.withheld_forward.len(), processed.withheld.len());
+    assert!(forward.is_finite() && smoothed < forward, "{smoothed} vs {forward}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
