@@ -98,6 +98,7 @@ pub fn run(
         files: &files,
         selection: options.selection,
         zupt: options.zupt,
+        nhc: options.nhc,
         output_interval_s: options.output_interval_s,
         gnss_outages: &options.gnss_outages,
     };

@@ -111,6 +111,11 @@ enum Command {
         /// specific force and rate, no horizontal acceleration, speed below 0.5 m/s; σ 2 mm/s).
         #[arg(long)]
         zupt: bool,
+        /// Non-holonomic constraints of a wheeled vehicle: no lateral or vertical velocity in
+        /// the body frame (σ 0.1 m/s each, every propagation step while moving faster than
+        /// 0.1 m/s; the body axes must be the vehicle's: docs/conventions.md §KF-GINS).
+        #[arg(long)]
+        nhc: bool,
         /// Output folder instead of the configuration's `outputpath` (`sbet.out`,
         /// `smrmsg.out` as written: docs/conventions.md §SBET, §SMRMSG).
         #[arg(long, value_name = "DIR")]
@@ -314,6 +319,7 @@ fn run(cli: Cli) -> Result<()> {
             smooth,
             states,
             zupt,
+            nhc,
             out,
             output_interval,
             week,
@@ -332,6 +338,7 @@ fn run(cli: Cli) -> Result<()> {
                 selection: states.into(),
                 smooth,
                 zupt,
+                nhc,
                 output_interval_s: output_interval,
                 gnss_outages,
             },

@@ -175,6 +175,7 @@ fn the_rover_follows_its_fixes_and_the_reference_attitude() {
         files: &files,
         selection: ProcessingOptions::default().selection,
         zupt: false,
+        nhc: false,
         output_interval_s: 0.0,
         gnss_outages: &[],
     };

@@ -29,6 +29,7 @@ use crate::gate::{GateOptions, Reacquire};
 use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::kalman::KalmanFilter;
 use crate::mechanization::{mechanize, ImuIncrement, NavState};
+use crate::nhc::NonHolonomic;
 use crate::progress::{ignore_progress, Progress, ProgressFn};
 use crate::rotation::skew;
 use crate::sensors::GnssFix;
@@ -52,6 +53,13 @@ pub enum Measurement {
     Velocity(GnssVelocity),
     /// The IMU is at rest: `v = 0` with σ (m/s) per axis.
     ZeroVelocity { time: GpsTime, sigma: f64 },
+    /// No lateral or vertical velocity in the body frame ([`crate::nhc`]), σ (m/s) of body y
+    /// and z.
+    NonHolonomic {
+        time: GpsTime,
+        sigma_lateral: f64,
+        sigma_vertical: f64,
+    },
 }
 
 impl Measurement {
@@ -60,6 +68,7 @@ impl Measurement {
             Measurement::Position(f) => f.time,
             Measurement::Velocity(v) => v.time,
             Measurement::ZeroVelocity { time, .. } => *time,
+            Measurement::NonHolonomic { time, .. } => *time,
         }
     }
 
@@ -68,6 +77,7 @@ impl Measurement {
             Measurement::Position(_) => MeasurementKind::Position,
             Measurement::Velocity(_) => MeasurementKind::Velocity,
             Measurement::ZeroVelocity { .. } => MeasurementKind::ZeroVelocity,
+            Measurement::NonHolonomic { .. } => MeasurementKind::NonHolonomic,
         }
     }
 }
@@ -77,6 +87,7 @@ pub enum MeasurementKind {
     Position,
     Velocity,
     ZeroVelocity,
+    NonHolonomic,
 }
 
 /// The filter's settings.
@@ -108,6 +119,9 @@ pub struct IntegrationOptions {
     /// Automatic zero-velocity updates at the end of each propagation step in which the IMU
     /// stands still ([`crate::zupt`]); `None`: only the given measurements.
     pub zupt: Option<ZuptDetector>,
+    /// Non-holonomic constraints at the end of each propagation step while moving
+    /// ([`crate::nhc`]); `None`: off.
+    pub nhc: Option<NonHolonomic>,
 }
 
 /// σ of the IMU error states: gyro bias (rad/s), accelerometer bias (m/s²), scale factors.
@@ -156,6 +170,7 @@ impl IntegrationOptions {
             keep_for_smoother: true,
             initial_sensor_sigma: None,
             zupt: None,
+            nhc: None,
         }
     }
 }
@@ -371,7 +386,7 @@ fn gated_kind(kind: MeasurementKind) -> Option<usize> {
     match kind {
         MeasurementKind::Position => Some(0),
         MeasurementKind::Velocity => Some(1),
-        MeasurementKind::ZeroVelocity => None,
+        MeasurementKind::ZeroVelocity | MeasurementKind::NonHolonomic => None,
     }
 }
 
@@ -566,6 +581,27 @@ impl<'a> Filter<'a> {
                 h.fixed_view_mut::<3, 3>(0, l.vel)
                     .copy_from(&Matrix3::identity());
                 (self.state.vel_in_ned, h, Vector3::repeat(sigma * sigma))
+            }
+            Measurement::NonHolonomic {
+                sigma_lateral,
+                sigma_vertical,
+                ..
+            } => {
+                // Rows y, z of z = C_n^b v^n (crate::nhc); row x carries no information (zero
+                // innovation and H, unit variance).
+                let c_nb = rot.transpose();
+                let v = self.state.vel_in_ned;
+                let mut z = c_nb * v;
+                z.x = 0.0;
+                let h_att = -c_nb * skew(&v);
+                for row in 1..3 {
+                    for k in 0..3 {
+                        h[(row, l.vel + k)] = c_nb[(row, k)];
+                        h[(row, l.att + k)] = h_att[(row, k)];
+                    }
+                }
+                let r = Vector3::new(1.0, sigma_lateral.powi(2), sigma_vertical.powi(2));
+                (z, h, r)
             }
         }
     }
@@ -802,6 +838,11 @@ fn check_inputs(
             Measurement::Position(f) => f.sigma_ned.to_vec(),
             Measurement::Velocity(v) => v.sigma_ned.to_vec(),
             Measurement::ZeroVelocity { sigma, .. } => vec![*sigma],
+            Measurement::NonHolonomic {
+                sigma_lateral,
+                sigma_vertical,
+                ..
+            } => vec![*sigma_lateral, *sigma_vertical],
         };
         if let Some(&sigma) = sigmas.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
             return Err(IntegrationError::BadSigma { index, time, sigma });
@@ -914,6 +955,17 @@ pub fn run_forward_with_progress(
                         sigma: d.sigma,
                     };
                     filter.epoch_with_updates(&[zupt])?;
+                    continue;
+                }
+            }
+            if let Some(c) = &opts.nhc {
+                if filter.state.vel_in_ned.xy().norm() >= c.min_speed {
+                    let nhc = Measurement::NonHolonomic {
+                        time: t,
+                        sigma_lateral: c.sigma_lateral,
+                        sigma_vertical: c.sigma_vertical,
+                    };
+                    filter.epoch_with_updates(&[nhc])?;
                     continue;
                 }
             }

@@ -28,6 +28,7 @@
 //! * [`gate`] — the χ² gate and its re-acquisition after a run of refusals;
 //! * [`smoother`] — the RTS smoother over it and the solution at every epoch;
 //! * [`zupt`] — stillness detection for automatic zero-velocity updates;
+//! * [`nhc`] — non-holonomic constraints of a wheeled vehicle;
 //! * [`withheld`] — GNSS outages imposed on a run and a solution's errors at GNSS fixes.
 //!
 //! ## Conventions
@@ -47,6 +48,7 @@ pub mod geodesy;
 pub mod integration;
 pub mod kalman;
 pub mod mechanization;
+pub mod nhc;
 pub mod processing;
 pub mod progress;
 pub mod rotation;

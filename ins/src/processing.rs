@@ -16,6 +16,7 @@ use crate::integration::{
     run_forward_with_progress, ForwardPass, InitialState, IntegrationOptions, Measurement,
     MeasurementKind,
 };
+use crate::nhc::NonHolonomic;
 use crate::progress::{ignore_progress, ProgressFn};
 use crate::smoother::{forward_solution, smooth_with_progress, SolutionEpoch};
 use crate::sensors::GnssFix;
@@ -35,6 +36,8 @@ pub struct ProcessingOptions {
     pub smooth: bool,
     /// Automatic zero-velocity updates with [`ZuptDetector::default`] (default off).
     pub zupt: bool,
+    /// Non-holonomic constraints with [`NonHolonomic::default`] (default off).
+    pub nhc: bool,
     /// Keep one epoch per this interval (s): the first at or after each multiple of it; 0 (the
     /// default) keeps every epoch.
     pub output_interval_s: f64,
@@ -50,6 +53,7 @@ impl Default for ProcessingOptions {
             selection: StateSelection::AIMS,
             smooth: false,
             zupt: false,
+            nhc: false,
             output_interval_s: 0.0,
             gnss_outages: Vec::new(),
         }
@@ -65,6 +69,9 @@ impl ProcessingOptions {
         options.keep_for_smoother = self.smooth;
         if self.zupt {
             options.zupt = Some(ZuptDetector::default());
+        }
+        if self.nhc {
+            options.nhc = Some(NonHolonomic::default());
         }
         options
     }
@@ -245,15 +252,25 @@ pub struct UpdateStats {
     pub mean_nis: f64,
     /// Updates whose NIS is over the gate (the refused and the re-acquisitions).
     pub over_gate: usize,
+    /// Mean NIS of the updates within the gate (accepted, not re-acquired): the consistency of
+    /// the filter's σ on the measurements it believes, without the outliers and steps it
+    /// refused (a little below the dimension for a consistent filter, the χ² tail above the
+    /// gate being cut off; NaN for none).
+    pub mean_nis_within_gate: f64,
 }
 
 /// The [`UpdateStats`] of the measurements of `kind` in `pass`.
 pub fn update_stats(pass: &ForwardPass, kind: MeasurementKind) -> UpdateStats {
     let (mut accepted, mut refused, mut sum) = (0, 0, [0.0; 3]);
     let (mut reacquired, mut nis, mut count) = (0, 0.0, 0usize);
+    let (mut nis_within, mut within) = (0.0, 0usize);
     for u in pass.updates.iter().filter(|u| u.kind == kind) {
         nis += u.mahalanobis2;
         count += 1;
+        if u.accepted && !u.reacquired {
+            nis_within += u.mahalanobis2;
+            within += 1;
+        }
         reacquired += usize::from(u.reacquired);
         if u.accepted {
             accepted += 1;
@@ -275,6 +292,11 @@ pub fn update_stats(pass: &ForwardPass, kind: MeasurementKind) -> UpdateStats {
             f64::NAN
         },
         over_gate: refused + reacquired,
+        mean_nis_within_gate: if within > 0 {
+            nis_within / within as f64
+        } else {
+            f64::NAN
+        },
     }
 }
 

@@ -280,6 +280,7 @@ pub struct InsSummary<'a> {
     /// The selection the run used (its name is printed).
     pub selection: StateSelection,
     pub zupt: bool,
+    pub nhc: bool,
     pub output_interval_s: f64,
     /// The imposed GNSS outages (s from the first IMU epoch).
     pub gnss_outages: &'a [(f64, f64)],
@@ -356,6 +357,7 @@ fn kind_name(kind: MeasurementKind) -> &'static str {
         MeasurementKind::Position => "position",
         MeasurementKind::Velocity => "velocity",
         MeasurementKind::ZeroVelocity => "zero velocity",
+        MeasurementKind::NonHolonomic => "non-holonomic",
     }
 }
 
@@ -394,6 +396,8 @@ pub struct InsSummaryJson {
     pub gnss_innovation_rms_ned_m: [f64; 3],
     pub gnss_mean_nis: f64,
     pub gnss_over_gate: usize,
+    /// Mean NIS of the fixes within the gate (`null` without any).
+    pub gnss_mean_nis_within_gate: Option<f64>,
     pub gate: GateJson,
     pub reacquisitions: Vec<ReacquisitionJson>,
     /// Automatic zero-velocity updates: on, accepted, refused, velocity RMS at them (m/s).
@@ -401,6 +405,13 @@ pub struct InsSummaryJson {
     pub zupt_accepted: usize,
     pub zupt_refused: usize,
     pub zupt_velocity_rms_ned_m_per_s: [f64; 3],
+    /// Non-holonomic constraints: on, accepted, refused, body velocity RMS (x 0, y, z; m/s),
+    /// mean NIS (2 if consistent; `null` without any).
+    pub nhc: bool,
+    pub nhc_accepted: usize,
+    pub nhc_refused: usize,
+    pub nhc_velocity_rms_body_m_per_s: [f64; 3],
+    pub nhc_mean_nis: Option<f64>,
     pub sensors: std::collections::BTreeMap<String, SensorJson>,
     pub last_epoch: Option<LastEpochJson>,
     /// Imposed GNSS outages (`None` without `--gnss-outage`).
@@ -493,6 +504,7 @@ impl InsSummary<'_> {
         let (input, pass) = (self.input, &self.processed.pass);
         let gnss = update_stats(pass, MeasurementKind::Position);
         let zupt = update_stats(pass, MeasurementKind::ZeroVelocity);
+        let nhc = update_stats(pass, MeasurementKind::NonHolonomic);
         let sensors = self
             .sensor_blocks()
             .into_iter()
@@ -536,6 +548,7 @@ impl InsSummary<'_> {
             gnss_innovation_rms_ned_m: gnss.innovation_rms_ned,
             gnss_mean_nis: gnss.mean_nis,
             gnss_over_gate: gnss.over_gate,
+            gnss_mean_nis_within_gate: Some(gnss.mean_nis_within_gate).filter(|v| v.is_finite()),
             gate: GateJson {
                 probability: input.integration.gate.probability,
                 max_refusals: input.integration.gate.max_refusals,
@@ -557,6 +570,11 @@ impl InsSummary<'_> {
             zupt_accepted: zupt.accepted,
             zupt_refused: zupt.refused,
             zupt_velocity_rms_ned_m_per_s: zupt.innovation_rms_ned,
+            nhc: self.nhc,
+            nhc_accepted: nhc.accepted,
+            nhc_refused: nhc.refused,
+            nhc_velocity_rms_body_m_per_s: nhc.innovation_rms_ned,
+            nhc_mean_nis: Some(nhc.mean_nis).filter(|v| v.is_finite()),
             sensors,
             last_epoch,
             withheld: self.withheld(),
@@ -619,7 +637,7 @@ impl InsSummaryJson {
         let (rms, gate) = (self.gnss_innovation_rms_ned_m, &self.gate);
         let _ = writeln!(
             t,
-            "GNSS position updates: {} accepted, {} refused by the χ² gate ({}), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m; mean NIS {:.2} (3 if consistent), {} over the gate",
+            "GNSS position updates: {} accepted, {} refused by the χ² gate ({}), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m; mean NIS {:.2} (3 if consistent), {} over the gate, {} within it",
             self.gnss_accepted,
             self.gnss_refused,
             gate.probability,
@@ -628,7 +646,9 @@ impl InsSummaryJson {
             rms[1],
             rms[2],
             self.gnss_mean_nis,
-            self.gnss_over_gate
+            self.gnss_over_gate,
+            self.gnss_mean_nis_within_gate
+                .map_or("–".to_string(), |v| format!("{v:.2}"))
         );
         let times: Vec<String> = self
             .reacquisitions
@@ -653,6 +673,18 @@ impl InsSummaryJson {
                 t,
                 "zero-velocity updates (automatic): {} accepted, {} refused; velocity RMS at them N {:.4} E {:.4} D {:.4} m/s",
                 self.zupt_accepted, self.zupt_refused, rms[0], rms[1], rms[2]
+            );
+        }
+        if self.nhc {
+            let rms = self.nhc_velocity_rms_body_m_per_s;
+            let _ = writeln!(
+                t,
+                "non-holonomic constraints: {} accepted, {} refused; body velocity RMS at them lateral {:.4} vertical {:.4} m/s; mean NIS {} (2 if consistent)",
+                self.nhc_accepted,
+                self.nhc_refused,
+                rms[1],
+                rms[2],
+                self.nhc_mean_nis.map_or("–".to_string(), |v| format!("{v:.2}"))
             );
         }
         let _ = writeln!(t, "final sensor estimates (± 1σ):");
