@@ -179,9 +179,12 @@ fn the_rover_follows_its_fixes_and_the_reference_attitude() {
         output_interval_s: 0.0,
         gnss_outages: &[],
     };
-    // serde_json writes a non-finite number as null; `withheld` is null without outages.
+    // serde_json writes a non-finite number as null; `withheld` and `nhc_mean_nis` are null
+    // without outages and constraints.
     let mut json = serde_json::to_value(summary.json()).expect("JSON");
-    json.as_object_mut().expect("object").remove("withheld");
+    for key in ["withheld", "nhc_mean_nis"] {
+        json.as_object_mut().expect("object").remove(key);
+    }
     assert!(!contains_null(&json), "{json}");
     for path in [&files.sbet, &files.smrmsg] {
         let bytes = std::fs::read(path).expect("written");
