@@ -98,7 +98,7 @@ pub fn run(
         files: &files,
         selection: options.selection,
         zupt: options.zupt,
-        nhc: options.nhc,
+        nhc: options.nhc || input.integration.nhc.is_some(),
         output_interval_s: options.output_interval_s,
         gnss_outages: &options.gnss_outages,
     };

@@ -12,7 +12,7 @@ mod common;
 use std::path::Path;
 
 use orient_ins::integration::Measurement;
-use orient_ins::processing::{process, ProcessingOptions, Processed};
+use orient_ins::processing::{process, Processed, ProcessingOptions};
 use orient_ins::sensors::GnssFix;
 use orient_ins::smoother::{forward_solution, SolutionEpoch};
 use orient_ins::withheld::{antenna_errors, horizontal_rms_max};
@@ -30,6 +30,34 @@ fn input(config: &Path, out: &Path) -> InsInput {
         out: Some(out.to_path_buf()),
     })
     .expect("reads the rover data")
+}
+
+/// The repository's tuned configuration (`docs/examples/rover-utias.yaml`) on the shared files.
+fn tuned_input(shared_config: &Path, out: &Path) -> InsInput {
+    read_input(&InsPaths {
+        config: Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/examples/rover-utias.yaml"),
+        imu: Some(shared_config.with_file_name("imu.txt")),
+        gnss: Some(shared_config.with_file_name("gnss_rtk.txt")),
+        out: Some(out.to_path_buf()),
+    })
+    .expect("reads the rover data with the tuned configuration")
+}
+
+/// RMS of the heading difference (deg) of `epochs` to `reference`.
+fn heading_rms(epochs: &[SolutionEpoch], reference: &[(GpsTime, [f64; 3])]) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (t, rph) in reference {
+        let k = epochs.partition_point(|e| e.state.time < *t);
+        let Some(e) = epochs.get(k).filter(|e| (e.state.time - *t).abs() <= 0.01) else {
+            continue;
+        };
+        let (_, _, h) = roll_pitch_heading_from_rot_nav_from_body(
+            e.state.rot_nav_from_body.to_rotation_matrix().matrix(),
+        );
+        sum += ((h.to_degrees() - rph[2] + 180.0).rem_euclid(360.0) - 180.0).powi(2);
+        n += 1;
+    }
+    (sum / n.max(1) as f64).sqrt()
 }
 
 fn run(input: &InsInput, outages: &[(f64, f64)]) -> Processed {
@@ -161,14 +189,20 @@ fn the_rover_follows_its_fixes_and_the_reference_attitude() {
         "smoothed {rms_smoothed} m vs forward {rms_forward} m"
     );
     for a in att_forward.iter().chain(att_smoothed.iter()) {
-        assert!(*a <= 3.0, "roll/pitch RMS {a}° (forward {att_forward:?}, smoothed {att_smoothed:?})");
+        assert!(
+            *a <= 3.0,
+            "roll/pitch RMS {a}° (forward {att_forward:?}, smoothed {att_smoothed:?})"
+        );
     }
 
     // No NaN anywhere: every epoch of both solutions, the written files and the summary.
     assert!(forward.iter().chain(smoothed.iter()).all(finite));
     let files = write_solution(&input, &processed, 0).expect("writes");
     let nav = std::fs::read_to_string(&files.nav).expect("navresult.nav");
-    assert!(!nav.to_ascii_lowercase().contains("nan"), "NaN in navresult.nav");
+    assert!(
+        !nav.to_ascii_lowercase().contains("nan"),
+        "NaN in navresult.nav"
+    );
     let summary = InsSummary {
         input: &input,
         processed: &processed,
@@ -217,6 +251,67 @@ fn in_outages_the_smoother_beats_the_filter_at_the_withheld_fixes() {
     );
     assert!(processed.withheld.len() > 150);
     assert_eq!(processed.withheld_forward.len(), processed.withheld.len());
-    assert!(forward.is_finite() && smoothed < forward, "{smoothed} vs {forward}");
+    assert!(
+        forward.is_finite() && smoothed < forward,
+        "{smoothed} vs {forward}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 15 item 3 on the rover: the tuned MEMS noise (`docs/examples/rover-utias.yaml`: VRW,
+/// ARW and accelerometer bias from the data, non-holonomic constraints) makes the σ honest — the
+/// mean NIS of the fixes within the gate near 3 instead of well above — and the heading better,
+/// and bounds the error in the outages better than the shared configuration.
+#[test]
+fn tuned_mems_noise_gives_honest_nis_and_a_better_heading() {
+    let Some(config) = common::shared_data("rover-utias/config.yaml") else {
+        return;
+    };
+    let dir = common::scratch_dir("ins-rover-tuned");
+    let reference = reference(&config.with_file_name("reference.txt"));
+    let summary = |input: &InsInput, p: &Processed| {
+        let stats = orient_ins::processing::update_stats(
+            &p.pass,
+            orient_ins::integration::MeasurementKind::Position,
+        );
+        let forward: Vec<SolutionEpoch> = forward_solution(&p.pass).epochs(&p.pass).collect();
+        (
+            stats.mean_nis_within_gate,
+            heading_rms(&forward, &reference),
+            rms_at(p, &forward, &fixes(input)),
+        )
+    };
+    let (shared, tuned) = (input(&config, &dir), tuned_input(&config, &dir));
+    assert!(
+        tuned.integration.nhc.is_some(),
+        "nhcstd turns the constraints on"
+    );
+    let (nis_shared, heading_shared, _) = summary(&shared, &run(&shared, &[]));
+    let (nis, heading, rms) = summary(&tuned, &run(&tuned, &[]));
+    let outages = run(&tuned, &OUTAGES);
+    let shared_outages = run(&shared, &OUTAGES);
+    let at_withheld = |p: &Processed| {
+        let f = horizontal_rms_max(&p.withheld_forward).expect("forward").0;
+        let s = horizontal_rms_max(p.withheld_smoothed.as_deref().expect("smoothed"))
+            .expect("smoothed")
+            .0;
+        (f, s)
+    };
+    let ((forward, smoothed), (forward_shared, smoothed_shared)) =
+        (at_withheld(&outages), at_withheld(&shared_outages));
+    println!(
+        "rover, mean NIS within the gate {nis_shared:.2} shared config -> {nis:.2} tuned; heading \
+         RMS vs reference {heading_shared:.2}° -> {heading:.2}°; all fixes forward {rms:.3} m; \
+         withheld forward {forward_shared:.2} -> {forward:.2} m, smoothed {smoothed_shared:.2} -> \
+         {smoothed:.2} m"
+    );
+    assert!((2.0..=3.5).contains(&nis), "NIS {nis}");
+    assert!(nis_shared > nis, "{nis_shared} vs {nis}");
+    assert!(
+        heading < 0.6 * heading_shared,
+        "{heading}° vs {heading_shared}°"
+    );
+    assert!(rms <= 0.25, "{rms} m");
+    assert!(forward < 0.5 * forward_shared && smoothed < forward);
     let _ = std::fs::remove_dir_all(&dir);
 }

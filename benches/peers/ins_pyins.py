@@ -141,13 +141,14 @@ def parse_config(path: str) -> dict:
     return out
 
 
-def sensor_model(data_dir: str, with_scale: bool):
-    """IMU noise model and lever arm: from DIR/config.yaml when present (the file orient
-    reads), else the navigation-grade defaults. Returns (noise dict, lever arm, source)."""
+def sensor_model(data_dir: str, with_scale: bool, cfg_path: str | None = None):
+    """IMU noise model and lever arm: from `cfg_path` (default DIR/config.yaml) when present
+    (the file orient reads), else the navigation-grade defaults. Returns (noise dict, lever
+    arm, source)."""
     noise = dict(DEFAULT_IMU_NOISE)
     lever = list(DEFAULT_LEVER_ARM)
     source = "built-in LN-100 defaults (no config.yaml)"
-    cfg_path = os.path.join(data_dir, "config.yaml")
+    cfg_path = cfg_path or os.path.join(data_dir, "config.yaml")
     if os.path.isfile(cfg_path):
         try:
             cfg = parse_config(cfg_path)
@@ -159,7 +160,7 @@ def sensor_model(data_dir: str, with_scale: bool):
             if isinstance(cfg.get("antlever"), list) and len(cfg["antlever"]) == 3:
                 lever = cfg["antlever"]
             missing = [k for k in DEFAULT_IMU_NOISE if k not in got]
-            source = "config.yaml" + (f" (defaults for {', '.join(missing)})" if missing else "")
+            source = os.path.basename(cfg_path) + (f" (defaults for {', '.join(missing)})" if missing else "")
         except Exception as e:                               # malformed: say so, go on
             source = f"built-in defaults (config.yaml unreadable: {e})"
     if not with_scale:

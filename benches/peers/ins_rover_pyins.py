@@ -4,14 +4,16 @@ rover data set (KF-GINS files + config.yaml, e.g. ../shared/data/rover-utias), p
 feedback EKF run on the fixes outside them, and the antenna error of any KF-GINS navigation
 file at the withheld fixes.
 
-    ins_rover_pyins.py run DIR --out NAV --outage A:B [--outage A:B]... [--summary JSON]
-    ins_rover_pyins.py table DIR --outage A:B... --side NAME NAV NOTE... [--json]
+    ins_rover_pyins.py run DIR --out NAV --outage A:B [--outage A:B]... [--config YAML]
+                           [--summary JSON]
+    ins_rover_pyins.py table DIR --outage A:B... --side NAME NAV NOTE... [--config YAML] [--json]
 
 run    pyins (python-ins 1.0.1) `filters.run_feedback_filter` from the configuration's initial
        state (initpos/initvel/initatt at its starttime, initposstd/initvelstd/initattstd) with
        the configuration's IMU model (arw, vrw, biases as random constants with initbgstd /
        initbastd plus a walk gbstd*sqrt(2/T): ins_pyins.estimation_models) and lever arm, on
-       the GNSS fixes of DIR/gnss_rtk.txt (or --gnss) outside the outages (seconds from the
+       the GNSS fixes of DIR/gnss_rtk.txt (or --gnss; the configuration --config, default
+       DIR/config.yaml) outside the outages (seconds from the
        first IMU epoch at or after starttime, the origin `orient ins --gnss-outage` uses).
 table  for each side: the antenna error (solution position + C_nb * lever arm, linearly
        interpolated in time, minus the fix) at the withheld fixes, horizontal RMS and max per
@@ -40,10 +42,16 @@ def parse_outage(text: str):
     return a, b
 
 
-def load(dir_: str, gnss_name: str):
-    cfg = peer.parse_config(os.path.join(dir_, "config.yaml"))
-    imu = peer.read_table(os.path.join(dir_, cfg.get("imupath", "imu.txt")), 7)
-    gnss = peer.read_table(os.path.join(dir_, gnss_name or cfg.get("gnsspath", "gnss.txt")), 7)
+def config_path(args) -> str:
+    return args.config or os.path.join(args.dir, "config.yaml")
+
+
+def load(args):
+    """The configuration (--config, default DIR/config.yaml), DIR/imu.txt, the GNSS file (--gnss,
+    default DIR/gnss_rtk.txt) and the first IMU epoch at or after starttime."""
+    cfg = peer.parse_config(config_path(args))
+    imu = peer.read_table(os.path.join(args.dir, "imu.txt"), 7)
+    gnss = peer.read_table(os.path.join(args.dir, args.gnss or "gnss_rtk.txt"), 7)
     start = float(cfg["starttime"])
     t0 = float(imu[imu[:, 0] >= start - 1e-9][0, 0])
     return cfg, imu, gnss, t0
@@ -59,9 +67,9 @@ def split_fixes(gnss: np.ndarray, t0: float, outages):
 
 def cmd_run(args) -> int:
     t_start = time.perf_counter()
-    cfg, imu, gnss, t0 = load(args.dir, args.gnss)
+    cfg, imu, gnss, t0 = load(args)
     used, withheld = split_fixes(gnss, t0, args.outage)
-    noise, lever, source = peer.sensor_model(args.dir, False)
+    noise, lever, source = peer.sensor_model(args.dir, False, config_path(args))
     gyro_model, accel_model = peer.estimation_models(noise)
     # config.yaml's initatt is roll, pitch, yaw (deg, ZYX) as pyins' roll, pitch, heading.
     pva0 = pd.Series(list(cfg["initpos"]) + list(cfg["initvel"]) + list(cfg["initatt"]),
@@ -126,9 +134,9 @@ def horizontal(e: np.ndarray):
 
 
 def cmd_table(args) -> int:
-    cfg, _, gnss, t0 = load(args.dir, args.gnss)
+    cfg, _, gnss, t0 = load(args)
     used, withheld = split_fixes(gnss, t0, args.outage)
-    _, lever, _ = peer.sensor_model(args.dir, False)
+    _, lever, _ = peer.sensor_model(args.dir, False, config_path(args))
     rows = []
     for name, path, note in args.side or []:
         row = {"peer": name, "nav": path, "note": note}
@@ -190,7 +198,9 @@ def main() -> int:
         p = sub.add_parser(name)
         p.add_argument("dir")
         p.add_argument("--outage", type=parse_outage, action="append", required=True)
-        p.add_argument("--gnss", help="GNSS file in DIR instead of the config's gnsspath")
+        p.add_argument("--gnss", help="GNSS file in DIR (default gnss_rtk.txt)")
+        p.add_argument("--config", help="configuration (default DIR/config.yaml): initial "
+                       "state, IMU model, lever arm")
     r = sub.choices["run"]
     r.add_argument("--out", required=True)
     r.add_argument("--summary")

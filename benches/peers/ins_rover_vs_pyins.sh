@@ -3,12 +3,16 @@
 # on the same files with the same fixes withheld; the horizontal antenna error at the withheld
 # fixes printed side by side.
 #
-#   benches/peers/ins_rover_vs_pyins.sh [--data DIR] [--outage A:B]... [--out DIR] [--json]
+#   benches/peers/ins_rover_vs_pyins.sh [--data DIR] [--config YAML] [--outage A:B]...
+#       [--out DIR] [--json] [-- ORIENT_INS_ARGS...]
 #
 # DIR (default ../shared/data/rover-utias beside the repository, or $ORIENT_SHARED_DATA/
 # rover-utias) holds config.yaml, imu.txt and the GNSS file; the outages (s from the first IMU
 # epoch processed, as `orient ins --gnss-outage` counts them; default 60:85 150:175 260:285,
-# 25 s each while the rover moves at 0.3-0.4 m/s) are given to both sides. On first use it
+# 25 s each while the rover moves at 0.3-0.4 m/s) are given to both sides, and so is the
+# configuration (--config, default DIR/config.yaml; e.g. docs/examples/rover-utias.yaml, the
+# tuned MEMS noise with non-holonomic constraints, which pyins does not have); arguments after
+# -- go to both orient ins runs (e.g. -- --nhc). On first use it
 # creates target/peers-venv-ins/ (the pins of ins_vs_pyins.sh, PyPI only), builds
 # target/release/orient, runs `orient ins --config DIR/config.yaml --gnss-outage ...` once
 # forward and once with --smooth, runs pyins' feedback EKF (ins_rover_pyins.py run; pyins has
@@ -24,18 +28,22 @@ VENV="$ROOT/target/peers-venv-ins"
 export PYTHONDONTWRITEBYTECODE=1
 PINS=(python-ins==1.0.1 numpy==2.4.6 scipy==1.17.1 pandas==3.1.2 numba==0.68.1)
 
-usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
 DATA="${ORIENT_SHARED_DATA:-$ROOT/../shared/data}/rover-utias"
 OUT="$ROOT/target/peers-ins-rover"
 OUTAGES=()
 JSON=0
+CONFIG=""
+EXTRA=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --data) DATA="${2:?}"; shift ;;
     --outage) OUTAGES+=("${2:?}"); shift ;;
     --out) OUT="${2:?}"; shift ;;
+    --config) CONFIG="${2:?}"; shift ;;
     --json) JSON=1 ;;
+    --) shift; EXTRA=("$@"); break ;;
     -h|--help) usage ;;
     *) echo "unknown option: $1" >&2; usage ;;
   esac
@@ -43,7 +51,9 @@ while [ $# -gt 0 ]; do
 done
 [ ${#OUTAGES[@]} -gt 0 ] || OUTAGES=(60:85 150:175 260:285)
 say() { echo "$@" >&2; }
-[ -f "$DATA/config.yaml" ] || { say "$DATA/config.yaml not found"; exit 2; }
+[ -n "$CONFIG" ] || CONFIG="$DATA/config.yaml"
+[ -f "$CONFIG" ] || { say "$CONFIG not found"; exit 2; }
+CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 
 STAMP="$VENV/.peers-pins"
 if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "${PINS[*]}" ] \
@@ -91,8 +101,9 @@ for mode in forward smoothed; do
   dir="$OUT/orient-$mode"
   extra=()
   [ "$mode" = forward ] || extra=(--smooth)
-  say "running orient ins ${extra[*]} ${OUTAGE_ARGS[*]} ..."
-  if "$ORIENT" ins --config "$DATA/config.yaml" "${OUTAGE_ARGS[@]}" "${extra[@]}" \
+  say "running orient ins ${extra[*]} ${OUTAGE_ARGS[*]} ${EXTRA[*]+${EXTRA[*]}} ..."
+  if "$ORIENT" ins --config "$CONFIG" --imu "$DATA/imu.txt" --gnss "$DATA/gnss_rtk.txt" \
+       "${OUTAGE_ARGS[@]}" "${extra[@]}" ${EXTRA[@]+"${EXTRA[@]}"} \
        --out "$dir" --json -q >"$OUT/orient-$mode.json" 2>"$OUT/orient-$mode.stderr"; then
     SIDES+=(--side "orient $mode" "$dir/navresult.nav"
       "orient ins ${extra[*]:-(forward filter)}; its own figures: $(note orient "$OUT/orient-$mode.json")")
@@ -103,7 +114,7 @@ for mode in forward smoothed; do
 done
 
 say "running pyins (about 1-2 min) ..."
-if "$PYTHON" "$PEER" run "$DATA" "${PEER_OUTAGES[@]}" --out "$OUT/pyins.nav" \
+if "$PYTHON" "$PEER" run "$DATA" --config "$CONFIG" "${PEER_OUTAGES[@]}" --out "$OUT/pyins.nav" \
      --summary "$OUT/pyins.json" >/dev/null 2>"$OUT/pyins.stderr"; then
   SIDES+=(--side pyins "$OUT/pyins.nav" "$(note pyins "$OUT/pyins.json")")
 else
@@ -113,5 +124,5 @@ fi
 
 JSON_ARG=()
 [ "$JSON" = 0 ] || JSON_ARG=(--json)
-"$PYTHON" "$PEER" table "$DATA" "${PEER_OUTAGES[@]}" "${SIDES[@]}" "${JSON_ARG[@]}" || STATUS=1
+"$PYTHON" "$PEER" table "$DATA" --config "$CONFIG" "${PEER_OUTAGES[@]}" "${SIDES[@]}" "${JSON_ARG[@]}" || STATUS=1
 exit "$STATUS"

@@ -18,8 +18,8 @@ use crate::integration::{
 };
 use crate::nhc::NonHolonomic;
 use crate::progress::{ignore_progress, ProgressFn};
-use crate::smoother::{forward_solution, smooth_with_progress, SolutionEpoch};
 use crate::sensors::GnssFix;
+use crate::smoother::{forward_solution, smooth_with_progress, SolutionEpoch};
 use crate::time::GpsTime;
 use crate::withheld::{antenna_errors, withhold, FixError};
 use crate::zupt::ZuptDetector;
@@ -36,7 +36,8 @@ pub struct ProcessingOptions {
     pub smooth: bool,
     /// Automatic zero-velocity updates with [`ZuptDetector::default`] (default off).
     pub zupt: bool,
-    /// Non-holonomic constraints with [`NonHolonomic::default`] (default off).
+    /// Non-holonomic constraints: with the filter settings' own when they have them, else
+    /// [`NonHolonomic::default`] (default off: the filter settings decide).
     pub nhc: bool,
     /// Keep one epoch per this interval (s): the first at or after each multiple of it; 0 (the
     /// default) keeps every epoch.
@@ -70,7 +71,7 @@ impl ProcessingOptions {
         if self.zupt {
             options.zupt = Some(ZuptDetector::default());
         }
-        if self.nhc {
+        if self.nhc && options.nhc.is_none() {
             options.nhc = Some(NonHolonomic::default());
         }
         options
@@ -136,9 +137,8 @@ pub fn process_with_progress(
     let forward_seconds = filter_clock.elapsed().as_secs_f64();
     let smooth_clock = Instant::now();
     let lever = pass.final_sensors.lever_arm_in_body;
-    let errors_at_withheld = |epochs: &[SolutionEpoch]| {
-        antenna_errors(&pass.ellipsoid, epochs, &lever, &withheld)
-    };
+    let errors_at_withheld =
+        |epochs: &[SolutionEpoch]| antenna_errors(&pass.ellipsoid, epochs, &lever, &withheld);
     let forward = forward_solution(&pass);
     let mut withheld_forward = Vec::new();
     if !withheld.is_empty() {
@@ -149,9 +149,15 @@ pub fn process_with_progress(
             .epochs(&pass)
             .collect();
         let at_withheld = errors_at_withheld(&all);
-        (decimate(all.into_iter(), options.output_interval_s), Some(at_withheld))
+        (
+            decimate(all.into_iter(), options.output_interval_s),
+            Some(at_withheld),
+        )
     } else {
-        (decimate(forward.epochs(&pass), options.output_interval_s), None)
+        (
+            decimate(forward.epochs(&pass), options.output_interval_s),
+            None,
+        )
     };
     let smooth_seconds = smooth_clock.elapsed().as_secs_f64();
     Ok(Processed {

@@ -477,6 +477,8 @@ pub const CONFIG_KEYS: &[&str] = &[
     "gatemaxrefusals",
     "gatemaxrefusedtime",
     "gatereaction",
+    // orient's: non-holonomic constraints (docs/conventions.md §KF-GINS).
+    "nhcstd",
 ];
 
 /// The keys of the `imunoise:` block.
@@ -594,6 +596,10 @@ pub struct KfGinsConfig {
     pub gate_max_refusals: Option<u64>,
     pub gate_max_refused_time_s: Option<f64>,
     pub gate_reaction: Option<Reacquire>,
+    /// `nhcstd` (m/s, > 0; orient's key): non-holonomic constraints on, with this σ of the
+    /// lateral and vertical body velocity ([`orient_ins::nhc`]); `None` where absent (off
+    /// unless `orient ins --nhc`).
+    pub nhc_std_m_per_s: Option<f64>,
 }
 
 #[derive(Debug)]
@@ -1166,6 +1172,7 @@ pub fn parse_config(text: &str, file: &str) -> Result<KfGinsConfig, IoError> {
             }
             None => None,
         },
+        nhc_std_m_per_s: f.opt_number_in("nhcstd", "> 0 m/s", |v| v > 0.0)?,
     };
     if let Some(e) = f.get("initpos") {
         if !(-90.0..=90.0).contains(&config.init_lat_lon_deg_height_m[0]) {
@@ -1275,6 +1282,9 @@ pub fn write_config(path: &Path, config: &KfGinsConfig) -> Result<(), IoError> {
     }
     if let Some(r) = config.gate_reaction {
         let _ = writeln!(text, "gatereaction: {}", r.name());
+    }
+    if let Some(s) = config.nhc_std_m_per_s {
+        let _ = writeln!(text, "nhcstd: {s:?}");
     }
     let noise = &config.imu_noise;
     text.push_str("imunoise:\n");

@@ -12,6 +12,7 @@
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use orient_ins::error_state::ImuNoise;
 use orient_ins::integration::{InitialState, IntegrationOptions, SensorEstimate, SensorSigma};
+use orient_ins::nhc::NonHolonomic;
 use orient_ins::{
     roll_pitch_heading_from_rot_nav_from_body, rot_nav_from_body_from_roll_pitch_heading, Geodetic,
     GpsTime, NavState,
@@ -82,6 +83,11 @@ pub fn filter_setup(
         .map_or(gate.max_refusals, |n| n as usize);
     gate.max_refused_s = config.gate_max_refused_time_s.unwrap_or(gate.max_refused_s);
     gate.reaction = config.gate_reaction.unwrap_or(gate.reaction);
+    options.nhc = config.nhc_std_m_per_s.map(|sigma| NonHolonomic {
+        sigma_lateral: sigma,
+        sigma_vertical: sigma,
+        ..NonHolonomic::default()
+    });
     let [lat, lon, h] = config.init_lat_lon_deg_height_m;
     let [roll, pitch, yaw] = config.init_roll_pitch_yaw_deg.map(f64::to_radians);
     let rot = rot_nav_from_body_from_roll_pitch_heading(roll, pitch, yaw);
@@ -163,6 +169,7 @@ pub fn config_for(
         gate_max_refusals: None,
         gate_max_refused_time_s: None,
         gate_reaction: None,
+        nhc_std_m_per_s: options.nhc.map(|c| c.sigma_lateral),
     }
 }
 
