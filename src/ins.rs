@@ -8,10 +8,12 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use orient_ins::error_state::StateSelection;
+use orient_ins::motion_alignment::MotionAlignment;
 use orient_ins::processing::{process_with_progress, ProcessingOptions};
 use orient_ins::Progress;
 use orient_io::ins_processing::{
-    read_input_with_progress, write_solution_with_progress, InsPaths, InsSummary,
+    align_input_in_motion, read_input_with_progress, write_solution_with_progress, InsPaths,
+    InsSummary,
 };
 
 use orient_io::html_report::ins::ins_page;
@@ -61,6 +63,7 @@ pub fn run(
     options: &ProcessingOptions,
     week: u32,
     gate: Option<f64>,
+    align_in_motion: bool,
     json: bool,
     html: Option<&Path>,
 ) -> Result<()> {
@@ -69,6 +72,9 @@ pub fn run(
     let mut input = read_input_with_progress(paths, &mut progress)?;
     if let Some(p) = gate {
         input.integration.gate.probability = p;
+    }
+    if align_in_motion {
+        align_input_in_motion(&mut input, &MotionAlignment::default())?;
     }
     let processed = process_with_progress(
         &input.integration,

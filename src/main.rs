@@ -116,6 +116,11 @@ enum Command {
         /// 0.1 m/s; the body axes must be the vehicle's: docs/conventions.md §KF-GINS).
         #[arg(long)]
         nhc: bool,
+        /// In-motion alignment: start once the GNSS fixes show ≥ 0.2 m/s, with the heading
+        /// from the GNSS course, roll and pitch by levelling against the GNSS acceleration —
+        /// the configuration's initial state (its heading above all) is not used.
+        #[arg(long)]
+        align_in_motion: bool,
         /// Output folder instead of the configuration's `outputpath` (`sbet.out`,
         /// `smrmsg.out` as written: docs/conventions.md §SBET, §SMRMSG).
         #[arg(long, value_name = "DIR")]
@@ -320,6 +325,7 @@ fn run(cli: Cli) -> Result<()> {
             states,
             zupt,
             nhc,
+            align_in_motion,
             out,
             output_interval,
             week,
@@ -344,6 +350,7 @@ fn run(cli: Cli) -> Result<()> {
             },
             week,
             gate,
+            align_in_motion,
             json,
             html.as_deref(),
         )?,

@@ -12,12 +12,15 @@ mod common;
 use std::path::Path;
 
 use orient_ins::integration::Measurement;
+use orient_ins::motion_alignment::MotionAlignment;
 use orient_ins::processing::{process, Processed, ProcessingOptions};
 use orient_ins::sensors::GnssFix;
 use orient_ins::smoother::{forward_solution, SolutionEpoch};
 use orient_ins::withheld::{antenna_errors, horizontal_rms_max};
 use orient_ins::{roll_pitch_heading_from_rot_nav_from_body, GpsTime};
-use orient_io::ins_processing::{read_input, write_solution, InsInput, InsPaths, InsSummary};
+use orient_io::ins_processing::{
+    align_input_in_motion, read_input, write_solution, InsInput, InsPaths, InsSummary,
+};
 
 /// Outages (s from the first IMU epoch) while the rover moves at 0.3–0.4 m/s.
 const OUTAGES: [(f64, f64); 3] = [(60.0, 85.0), (150.0, 175.0), (260.0, 285.0)];
@@ -91,7 +94,7 @@ fn fixes(input: &InsInput) -> Vec<GnssFix> {
 fn rms_at(p: &Processed, epochs: &[SolutionEpoch], fixes: &[GnssFix]) -> f64 {
     let lever = p.pass.final_sensors.lever_arm_in_body;
     let errors = antenna_errors(&p.pass.ellipsoid, epochs, &lever, fixes);
-    assert!(errors.len() + 2 >= fixes.len(), "fixes in the span");
+    assert!(errors.len() + 20 >= fixes.len(), "fixes in the span");
     horizontal_rms_max(&errors).expect("errors").0
 }
 
@@ -213,10 +216,10 @@ fn the_rover_follows_its_fixes_and_the_reference_attitude() {
         output_interval_s: 0.0,
         gnss_outages: &[],
     };
-    // serde_json writes a non-finite number as null; `withheld` and `nhc_mean_nis` are null
-    // without outages and constraints.
+    // serde_json writes a non-finite number as null; `withheld`, `nhc_mean_nis` and
+    // `alignment` are null without outages, constraints and alignment.
     let mut json = serde_json::to_value(summary.json()).expect("JSON");
-    for key in ["withheld", "nhc_mean_nis"] {
+    for key in ["withheld", "nhc_mean_nis", "alignment"] {
         json.as_object_mut().expect("object").remove(key);
     }
     assert!(!contains_null(&json), "{json}");
@@ -313,5 +316,29 @@ fn tuned_mems_noise_gives_honest_nis_and_a_better_heading() {
     );
     assert!(rms <= 0.25, "{rms} m");
     assert!(forward < 0.5 * forward_shared && smoothed < forward);
+
+    // In-motion alignment from a configured heading 180° off: the course and levelling replace
+    // it, and the run is as good as from the right heading.
+    let mut turned = tuned_input(&config, &dir);
+    let q = &mut turned.initial.state.rot_nav_from_body;
+    *q = nalgebra::UnitQuaternion::from_axis_angle(
+        &nalgebra::Vector3::z_axis(),
+        std::f64::consts::PI,
+    ) * *q;
+    align_input_in_motion(&mut turned, &MotionAlignment::default()).expect("aligns");
+    let a = turned.alignment.expect("aligned");
+    let (nis_aligned, heading_aligned, rms_aligned) = summary(&turned, &run(&turned, &[]));
+    println!(
+        "rover, configured heading 180° off, aligned in motion at {:.3} s ({:.2} m/s, heading \
+         {:.1}°): NIS within the gate {nis_aligned:.2}, heading RMS {heading_aligned:.2}°, all \
+         fixes {rms_aligned:.3} m",
+        a.initial.state.time.seconds(),
+        a.speed,
+        a.heading.to_degrees()
+    );
+    assert!(
+        a.initial.state.time.seconds() - input(&config, &dir).initial.state.time.seconds() < 10.0
+    );
+    assert!(heading_aligned < 1.2 * heading && rms_aligned <= 0.25 && nis_aligned <= 3.5);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -16,7 +16,7 @@ use crate::geodesy::{Ellipsoid, Geodetic};
 use crate::mechanization::ImuIncrement;
 
 /// Orthonormal triad `[a, b, a × b]` with `b` made perpendicular to `a`.
-fn triad(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<Matrix3<f64>> {
+pub(crate) fn triad(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<Matrix3<f64>> {
     let t1 = a.try_normalize(1e-300)?;
     let t2 = t1.cross(b).try_normalize(1e-300)?;
     let t3 = t1.cross(&t2);

@@ -57,6 +57,13 @@ pub enum AlignmentError {
     /// The horizontal speed (m/s) is below the caller's minimum (m/s).
     #[error("speed {speed:.2} m/s is below {min:.2} m/s: no heading from the velocity")]
     TooSlow { speed: f64, min: f64 },
+    /// In-motion alignment: no two GNSS fixes `baseline` s apart (the field, s) show a speed of
+    /// at least `min` m/s within the IMU data.
+    #[error(
+        "no GNSS fixes {baseline:.1} s apart show a speed of {min:.2} m/s or more within the IMU \
+         data: no heading from the GNSS course"
+    )]
+    NoMotion { baseline: f64, min: f64 },
 }
 
 /// Why a filter step could not be done (the detail of [`InsError::Kalman`]). Shapes are

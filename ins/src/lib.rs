@@ -15,6 +15,7 @@
 //!   (geodetic, ECEF, UTM) to and from the local map frame;
 //! * [`mechanization`] — strapdown mechanization on increments in NED and its inverse;
 //! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
+//!   [`motion_alignment`] — in-motion alignment of a land vehicle from GNSS course and levelling;
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
 //! * [`sampling`] — `NavSample` at any time (e.g. camera exposures), the pose at a time offset;
 //! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother;
@@ -48,6 +49,7 @@ pub mod geodesy;
 pub mod integration;
 pub mod kalman;
 pub mod mechanization;
+pub mod motion_alignment;
 pub mod nhc;
 pub mod processing;
 pub mod progress;

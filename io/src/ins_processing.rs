@@ -10,10 +10,12 @@ use std::time::Instant;
 
 use orient_ins::error_state::StateSelection;
 use orient_ins::integration::{InitialState, IntegrationOptions, Measurement, MeasurementKind};
+use orient_ins::motion_alignment::{align_in_motion, Aligned, MotionAlignment};
 use orient_ins::processing::{
     body_kinematics, sensor_estimates, update_stats, Processed, SensorBlock,
 };
 use orient_ins::progress::{ignore_progress, ProgressFn, StepCounter};
+use orient_ins::sensors::GnssFix;
 use orient_ins::smoother::SolutionEpoch;
 use orient_ins::withheld::horizontal_rms_max;
 use orient_ins::{GpsTime, ImuIncrement, NavState, ARCSEC};
@@ -56,6 +58,9 @@ pub struct InsInput {
     pub integration: IntegrationOptions,
     /// The initial state at the first increment of `imu`.
     pub initial: InitialState,
+    /// The in-motion alignment that replaced the configuration's initial state and cut `imu`
+    /// to its epoch ([`align_input_in_motion`]), if any.
+    pub alignment: Option<Aligned>,
     /// Wall-clock time of reading (s).
     pub read_seconds: f64,
 }
@@ -150,8 +155,40 @@ pub fn read_input_with_progress(
         measurements,
         integration,
         initial,
+        alignment: None,
         read_seconds: clock.elapsed().as_secs_f64(),
     })
+}
+
+/// Replaces the configuration's initial state (its attitude above all) by the in-motion
+/// alignment ([`orient_ins::motion_alignment`]) from the GNSS fixes and the IMU, and starts the
+/// run at its epoch (the increments before it are dropped). The error names the IMU file.
+pub fn align_input_in_motion(input: &mut InsInput, opts: &MotionAlignment) -> Result<(), IoError> {
+    let fixes: Vec<GnssFix> = input
+        .measurements
+        .iter()
+        .filter_map(|m| match m {
+            Measurement::Position(f) => Some(*f),
+            _ => None,
+        })
+        .collect();
+    let aligned = align_in_motion(
+        &input.integration.ellipsoid,
+        &input.imu,
+        &fixes,
+        &input.integration.lever_arm_in_body,
+        input.initial.sensors,
+        opts,
+    )
+    .map_err(|e| IoError::Invalid {
+        file: input.imu_path.display().to_string(),
+        field: "in-motion alignment".into(),
+        message: e.to_string(),
+    })?;
+    input.imu.drain(..aligned.start_index);
+    input.initial = aligned.initial;
+    input.alignment = Some(aligned);
+    Ok(())
 }
 
 /// The files [`write_solution`] wrote.
@@ -351,6 +388,16 @@ pub struct WithheldJson {
     pub smoothed_horizontal_max_m: Option<f64>,
 }
 
+/// The in-motion alignment in the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct AlignmentJson {
+    #[serde(rename = "time_s")]
+    pub time: GpsTime,
+    pub speed_m_per_s: f64,
+    pub roll_pitch_heading_deg: [f64; 3],
+    pub sigma_roll_pitch_heading_deg: [f64; 3],
+}
+
 /// The name of a measurement kind in summaries.
 fn kind_name(kind: MeasurementKind) -> &'static str {
     match kind {
@@ -416,6 +463,8 @@ pub struct InsSummaryJson {
     pub last_epoch: Option<LastEpochJson>,
     /// Imposed GNSS outages (`None` without `--gnss-outage`).
     pub withheld: Option<WithheldJson>,
+    /// The in-motion alignment (`None` without `--align-in-motion`).
+    pub alignment: Option<AlignmentJson>,
     pub smoothed: bool,
     pub epochs_written: usize,
     /// The output interval (s; 0: every IMU epoch).
@@ -578,6 +627,17 @@ impl InsSummary<'_> {
             sensors,
             last_epoch,
             withheld: self.withheld(),
+            alignment: input.alignment.map(|a| AlignmentJson {
+                time: a.initial.state.time,
+                speed_m_per_s: a.speed,
+                roll_pitch_heading_deg: [a.roll, a.pitch, a.heading].map(f64::to_degrees),
+                sigma_roll_pitch_heading_deg: [
+                    a.initial.sigma_att_ned.x,
+                    a.initial.sigma_att_ned.y,
+                    a.initial.sigma_att_ned.z,
+                ]
+                .map(f64::to_degrees),
+            }),
             smoothed: self.processed.smoothed,
             epochs_written: self.processed.epochs.len(),
             output_interval_s: self.output_interval_s,
@@ -702,6 +762,14 @@ impl InsSummaryJson {
                 t,
                 "σ at the last epoch: position N {:.4} E {:.4} D {:.4} m, roll {:.2}″ pitch {:.2}″ heading {:.2}″",
                 p[0], p[1], p[2], a[0], a[1], a[2]
+            );
+        }
+        if let Some(a) = &self.alignment {
+            let (v, s) = (a.roll_pitch_heading_deg, a.sigma_roll_pitch_heading_deg);
+            let _ = writeln!(
+                t,
+                "in-motion alignment at {:.3} s ({:.2} m/s): roll {:.2}° pitch {:.2}° heading {:.2}° (σ {:.1}° {:.1}° {:.1}°), the configuration's initial state replaced",
+                a.time, a.speed_m_per_s, v[0], v[1], v[2], s[0], s[1], s[2]
             );
         }
         if let Some(w) = &self.withheld {
