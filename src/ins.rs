@@ -12,12 +12,13 @@ use orient_ins::motion_alignment::MotionAlignment;
 use orient_ins::processing::{process_with_progress, ProcessingOptions};
 use orient_ins::Progress;
 use orient_io::ins_processing::{
-    align_input_in_motion, read_input_with_progress, write_solution_with_progress, InsPaths,
-    InsSummary,
+    align_input_in_motion, read_input, read_input_with_progress, write_solution_with_progress,
+    InsPaths, InsSummary,
 };
 
 use orient_io::html_report::ins::ins_page;
 use orient_io::html_report::write_page;
+use orient_io::ins_diagnosis::diagnose_input;
 
 use crate::progress::Reporter;
 
@@ -109,6 +110,19 @@ pub fn run(
         gnss_outages: &options.gnss_outages,
     };
     let document = summary.json();
+    if json {
+        println!("{}", serde_json::to_string(&document)?);
+    } else {
+        print!("{}", document.text());
+    }
+    Ok(())
+}
+
+/// `--diagnose`: reads the run's files and prints the time offset and mounting yaw
+/// (`json`: as one JSON object); no filter, nothing written.
+pub fn diagnose(paths: &InsPaths, json: bool) -> Result<()> {
+    let input = read_input(paths)?;
+    let document = diagnose_input(&input);
     if json {
         println!("{}", serde_json::to_string(&document)?);
     } else {

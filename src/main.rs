@@ -121,6 +121,11 @@ enum Command {
         /// the configuration's initial state (its heading above all) is not used.
         #[arg(long)]
         align_in_motion: bool,
+        /// Only diagnose the data, no filter: the IMU–GNSS time offset (GNSS course changes
+        /// against the z gyro) and the yaw of the IMU axes against the vehicle's (climb
+        /// against accelerometer tilt), each with σ (docs/conventions.md §KF-GINS).
+        #[arg(long)]
+        diagnose: bool,
         /// Output folder instead of the configuration's `outputpath` (`sbet.out`,
         /// `smrmsg.out` as written: docs/conventions.md §SBET, §SMRMSG).
         #[arg(long, value_name = "DIR")]
@@ -321,6 +326,23 @@ fn run(cli: Cli) -> Result<()> {
             config,
             imu,
             gnss,
+            out,
+            json,
+            diagnose: true,
+            ..
+        } => ins::diagnose(
+            &InsPaths {
+                config,
+                imu,
+                gnss,
+                out,
+            },
+            json,
+        )?,
+        Command::Ins {
+            config,
+            imu,
+            gnss,
             smooth,
             states,
             zupt,
@@ -333,6 +355,7 @@ fn run(cli: Cli) -> Result<()> {
             gnss_outages,
             json,
             html,
+            ..
         } => ins::run(
             &InsPaths {
                 config,

@@ -342,3 +342,75 @@ fn tuned_mems_noise_gives_honest_nis_and_a_better_heading() {
     assert!(heading_aligned < 1.2 * heading && rms_aligned <= 0.25 && nis_aligned <= 3.5);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 15 item 4: `orient ins --diagnose` on the raw variant (`scripts/rover-raw-variant`: IMU
+/// axes as NaveGo ships them, x to the rover's right; positioning clock 4.8 s late) finds the
+/// 90° mounting and the 4.8 s lag, and on the repaired files (almost) none.
+#[test]
+fn diagnose_finds_the_mounting_and_the_lag_of_the_raw_variant() {
+    let Some(config) = common::shared_data("rover-utias/config.yaml") else {
+        return;
+    };
+    let dir = common::scratch_dir("ins-rover-raw");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/rover-raw-variant");
+    let made = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&dir)
+        .arg("--data")
+        .arg(config.parent().expect("folder"))
+        .output()
+        .expect("python3 runs the script");
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let diagnose = |config: &Path| -> serde_json::Value {
+        let out = common::orient(&[
+            "ins",
+            "--config",
+            config.to_str().expect("UTF-8"),
+            "--diagnose",
+            "--json",
+            "-q",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).expect("JSON")
+    };
+    let get = |d: &serde_json::Value, key: &str| {
+        let e = &d[key];
+        (
+            e["value"].as_f64().expect(key),
+            e["sigma"].as_f64().expect(key),
+        )
+    };
+    let (raw, repaired) = (diagnose(&dir.join("config.yaml")), diagnose(&config));
+    let ((lag, lag_sigma), (yaw, yaw_sigma)) =
+        (get(&raw, "gnss_late_s"), get(&raw, "mounting_yaw_deg"));
+    let ((lag0, lag0_sigma), (yaw0, yaw0_sigma)) = (
+        get(&repaired, "gnss_late_s"),
+        get(&repaired, "mounting_yaw_deg"),
+    );
+    println!(
+        "raw variant: GNSS late {lag:.3} ± {lag_sigma:.3} s, mounting yaw {yaw:.1} ± {yaw_sigma:.1}°; \
+         repaired files: {lag0:.3} ± {lag0_sigma:.3} s, {yaw0:.1} ± {yaw0_sigma:.1}°"
+    );
+    // The raw variant: 90° and 4.8 s within 2σ (the lag: 4σ — the σ is statistical, the course
+    // of a skid-steered rover lags its heading in turns by a few tenths of a second).
+    assert!(
+        (yaw - 90.0).abs() <= 2.0 * yaw_sigma,
+        "{yaw} ± {yaw_sigma}°"
+    );
+    assert!(
+        (lag - 4.8).abs() <= 4.0 * lag_sigma,
+        "{lag} ± {lag_sigma} s"
+    );
+    // What the script changed is found exactly: raw − repaired.
+    assert!((yaw - yaw0 - 90.0).abs() < 1.0, "{yaw} − {yaw0}");
+    assert!((lag - lag0 - 4.8).abs() < 0.05, "{lag} − {lag0}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

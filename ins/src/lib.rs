@@ -30,6 +30,7 @@
 //! * [`smoother`] — the RTS smoother over it and the solution at every epoch;
 //! * [`zupt`] — stillness detection for automatic zero-velocity updates;
 //! * [`nhc`] — non-holonomic constraints of a wheeled vehicle;
+//! * [`diagnose`] — IMU–GNSS time offset and mounting yaw of a land-vehicle data set;
 //! * [`withheld`] — GNSS outages imposed on a run and a solution's errors at GNSS fixes.
 //!
 //! ## Conventions
@@ -41,6 +42,7 @@
 pub mod alignment;
 pub mod crs;
 pub mod data_set;
+pub mod diagnose;
 pub mod error;
 pub mod error_state;
 pub mod euler;

@@ -61,6 +61,7 @@ pub mod exposures_write;
 pub mod georef_table;
 pub mod html_report;
 pub mod ins_data_set;
+pub mod ins_diagnosis;
 pub mod ins_poses;
 pub mod ins_processing;
 pub mod interchange;
