@@ -400,3 +400,73 @@ fn a_step_in_the_fixes_is_reacquired_and_reported() {
     );
     assert!(locked["gnss_refused"].as_u64().unwrap() > 50, "{locked}");
 }
+
+/// Issue 15 item 6: a 13-column GNSS file (KF-GINS's with the antenna velocity and its σ) gives
+/// velocity updates besides the positions, reported in the summary; a record of 10 columns is
+/// an error naming file, line and the missing column.
+#[test]
+fn gnss_velocity_columns_are_velocity_updates() {
+    let dir = common::scratch_dir("ins-cli-gnss-velocity");
+    simulate_land(&dir, "mems", &[]);
+    let truth = orient_io::kfgins::read_nav(&dir.join("truth.nav")).unwrap();
+    let t0 = truth[0].state.time;
+    let dt = truth[1].state.time - t0;
+    let gnss = dir.join("gnss.txt");
+    let text: String = std::fs::read_to_string(&gnss)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            let t: f64 = f[0].parse().unwrap();
+            let k = ((t - t0.seconds()) / dt).round() as usize;
+            let v = truth[k].state.vel_in_ned;
+            format!(
+                "{} {:.4} {:.4} {:.4} 0.05 0.05 0.05\n",
+                f.join(" "),
+                v.x,
+                v.y,
+                v.z
+            )
+        })
+        .collect();
+    std::fs::write(&gnss, &text).unwrap();
+    let config = dir.join("config.yaml");
+    let summary = ins_json(&config, &dir.join("out"), &[]);
+    let (accepted, fixes) = (
+        summary["gnss_velocity_accepted"].as_u64().unwrap(),
+        summary["gnss_accepted"].as_u64().unwrap(),
+    );
+    let rms: Vec<f64> = summary["gnss_velocity_innovation_rms_ned_m_per_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    println!("{accepted} velocity updates beside {fixes} fixes, innovation RMS {rms:?} m/s");
+    assert!(accepted + 2 >= fixes && fixes > 100, "{summary}");
+    assert!(rms.iter().all(|r| *r > 0.0 && *r < 0.1), "{rms:?}");
+
+    let short: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            let n = if i == 4 { 10 } else { f.len() };
+            f[..n].join(" ") + "\n"
+        })
+        .collect();
+    std::fs::write(&gnss, short).unwrap();
+    let out = orient(&[
+        "ins",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        dir.join("out2").to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("gnss.txt:5: field `sigma_vel_n_m_per_s`: missing"),
+        "{stderr}"
+    );
+}

@@ -21,7 +21,9 @@ use orient_ins::withheld::horizontal_rms_max;
 use orient_ins::{GpsTime, ImuIncrement, NavState, ARCSEC};
 use serde::Serialize;
 
-use crate::kfgins::{find_imu_gaps, read_config, read_gnss, read_imu, write_nav, ImuGap};
+use crate::kfgins::{
+    find_imu_gaps, read_config, read_gnss_with_velocity, read_imu, write_nav, ImuGap,
+};
 use crate::kfgins_filter::filter_setup;
 use crate::sbet::{write_sbet, write_smrmsg, SbetRecord, SmrmsgRecord};
 use crate::IoError;
@@ -115,7 +117,7 @@ pub fn read_input_with_progress(
     };
     let all_imu = read_imu(&imu_path)?;
     report.step();
-    let gnss = read_gnss(&gnss_path)?;
+    let (gnss, velocities) = read_gnss_with_velocity(&gnss_path)?;
     report.step();
 
     // The processing window.
@@ -143,7 +145,14 @@ pub fn read_input_with_progress(
     }
     let imu = all_imu[first..=last].to_vec();
     let gaps = find_imu_gaps(&imu, config.imu_data_rate_hz);
-    let measurements = gnss.iter().map(|f| Measurement::Position(*f)).collect();
+    // Positions and (13-column files) velocities, in time order; at one epoch the position
+    // first.
+    let mut measurements: Vec<Measurement> = gnss
+        .iter()
+        .map(|f| Measurement::Position(*f))
+        .chain(velocities.iter().map(|v| Measurement::Velocity(*v)))
+        .collect();
+    measurements.sort_by(|a, b| a.time().seconds().total_cmp(&b.time().seconds()));
     let (integration, initial) = filter_setup(&config, imu[0].time);
     Ok(InsInput {
         imu_path,
@@ -445,6 +454,10 @@ pub struct InsSummaryJson {
     pub gnss_over_gate: usize,
     /// Mean NIS of the fixes within the gate (`null` without any).
     pub gnss_mean_nis_within_gate: Option<f64>,
+    /// GNSS velocity updates (13-column GNSS files): accepted, refused, innovation RMS N, E, D.
+    pub gnss_velocity_accepted: usize,
+    pub gnss_velocity_refused: usize,
+    pub gnss_velocity_innovation_rms_ned_m_per_s: [f64; 3],
     pub gate: GateJson,
     pub reacquisitions: Vec<ReacquisitionJson>,
     /// Automatic zero-velocity updates: on, accepted, refused, velocity RMS at them (m/s).
@@ -554,6 +567,7 @@ impl InsSummary<'_> {
         let gnss = update_stats(pass, MeasurementKind::Position);
         let zupt = update_stats(pass, MeasurementKind::ZeroVelocity);
         let nhc = update_stats(pass, MeasurementKind::NonHolonomic);
+        let velocity = update_stats(pass, MeasurementKind::Velocity);
         let sensors = self
             .sensor_blocks()
             .into_iter()
@@ -598,6 +612,9 @@ impl InsSummary<'_> {
             gnss_mean_nis: gnss.mean_nis,
             gnss_over_gate: gnss.over_gate,
             gnss_mean_nis_within_gate: Some(gnss.mean_nis_within_gate).filter(|v| v.is_finite()),
+            gnss_velocity_accepted: velocity.accepted,
+            gnss_velocity_refused: velocity.refused,
+            gnss_velocity_innovation_rms_ned_m_per_s: velocity.innovation_rms_ned,
             gate: GateJson {
                 probability: input.integration.gate.probability,
                 max_refusals: input.integration.gate.max_refusals,
@@ -710,6 +727,14 @@ impl InsSummaryJson {
             self.gnss_mean_nis_within_gate
                 .map_or("–".to_string(), |v| format!("{v:.2}"))
         );
+        if self.gnss_velocity_accepted + self.gnss_velocity_refused > 0 {
+            let rms = self.gnss_velocity_innovation_rms_ned_m_per_s;
+            let _ = writeln!(
+                t,
+                "GNSS velocity updates: {} accepted, {} refused; innovation RMS N {:.4} E {:.4} D {:.4} m/s",
+                self.gnss_velocity_accepted, self.gnss_velocity_refused, rms[0], rms[1], rms[2]
+            );
+        }
         let times: Vec<String> = self
             .reacquisitions
             .iter()

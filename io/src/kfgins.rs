@@ -16,7 +16,9 @@
 //!   terms are integrated over the whole `dt`, while the `Δθ`, `Δv` of the dropped samples are
 //!   lost (not interpolated). Intervals shorter than nominal are accepted as they are.
 //! * **GNSS** ([`read_gnss`]): `sow  lat [deg]  lon [deg]  h [m]  σN σE σD [m]` → [`GnssFix`];
-//!   times strictly increasing, σ > 0.
+//!   times strictly increasing, σ > 0. A record of 13 columns adds the antenna velocity
+//!   `vN vE vD [m/s]  σvN σvE σvD [m/s]` ([`read_gnss_with_velocity`] → [`GnssVelocity`], used
+//!   as velocity updates by `orient ins`).
 //! * **Navigation result** ([`write_nav`], [`read_nav`]): `week sow lat lon [deg] h [m]
 //!   vN vE vD [m/s] roll pitch yaw [deg]` (the layout of KF-GINS's `KF_GINS_Navresult.nav` and of
 //!   the demo's `truth.nav`). Attitude is the roll-pitch-heading sequence of seed eq. 3
@@ -52,6 +54,8 @@ use crate::text::{
 };
 use crate::IoError;
 
+/// One GNSS velocity of the antenna (the navigation core's type).
+pub use orient_ins::integration::GnssVelocity;
 /// One GNSS position fix (the navigation core's type).
 pub use orient_ins::sensors::GnssFix;
 
@@ -211,6 +215,17 @@ const GNSS_COLUMNS: [&str; 7] = [
     "sigma_d_m",
 ];
 
+/// The velocity columns of a 13-column KF-GINS GNSS file (after the 7 position columns):
+/// antenna velocity north, east, down and its σ (m/s).
+const GNSS_VELOCITY_COLUMNS: [&str; 6] = [
+    "vel_n_m_per_s",
+    "vel_e_m_per_s",
+    "vel_d_m_per_s",
+    "sigma_vel_n_m_per_s",
+    "sigma_vel_e_m_per_s",
+    "sigma_vel_d_m_per_s",
+];
+
 /// Reads a KF-GINS GNSS position file (see the module documentation).
 pub fn read_gnss(path: &Path) -> Result<Vec<GnssFix>, IoError> {
     parse_gnss(&read_text(path)?, &name(path))
@@ -218,8 +233,24 @@ pub fn read_gnss(path: &Path) -> Result<Vec<GnssFix>, IoError> {
 
 /// Parses the text of a KF-GINS GNSS file; `file` names it in errors.
 pub fn parse_gnss(text: &str, file: &str) -> Result<Vec<GnssFix>, IoError> {
+    Ok(parse_gnss_records(text, file)?.0)
+}
+
+/// Reads a KF-GINS GNSS file with its velocities: a record of 13 columns adds the antenna
+/// velocity N, E, D and its σ (m/s) after the 7 position columns (KF-GINS's GNSS velocity
+/// format); a record of 7 has a position only; 8 to 12 columns are an error.
+pub fn read_gnss_with_velocity(path: &Path) -> Result<(Vec<GnssFix>, Vec<GnssVelocity>), IoError> {
+    parse_gnss_records(&read_text(path)?, &name(path))
+}
+
+/// [`read_gnss_with_velocity`] on a text; `file` names it in errors.
+pub fn parse_gnss_records(
+    text: &str,
+    file: &str,
+) -> Result<(Vec<GnssFix>, Vec<GnssVelocity>), IoError> {
     let recs = records(text, file, &GNSS_COLUMNS)?;
     let mut out: Vec<GnssFix> = Vec::with_capacity(recs.len());
+    let mut velocities = Vec::new();
     for (line, fields) in &recs {
         let line = *line;
         let time = GpsTime(number(file, line, "time", fields[0])?);
@@ -236,8 +267,31 @@ pub fn parse_gnss(text: &str, file: &str) -> Result<Vec<GnssFix>, IoError> {
             position: Geodetic::from_degrees(lat, lon, height),
             sigma_ned,
         });
+        match fields.len() {
+            7 => {}
+            n if n < 13 => {
+                return Err(parse_error(
+                    file,
+                    line,
+                    GNSS_VELOCITY_COLUMNS[n - 7],
+                    format!(
+                        "missing: the record has {n} columns, 7 (position) or 13 (with velocity)"
+                    ),
+                ))
+            }
+            _ => {
+                let v = |k: usize| number(file, line, GNSS_VELOCITY_COLUMNS[k], fields[7 + k]);
+                let sigma =
+                    |k: usize| positive(file, line, GNSS_VELOCITY_COLUMNS[3 + k], fields[10 + k]);
+                velocities.push(GnssVelocity {
+                    time,
+                    vel_in_ned: Vector3::new(v(0)?, v(1)?, v(2)?),
+                    sigma_ned: [sigma(0)?, sigma(1)?, sigma(2)?],
+                });
+            }
+        }
     }
-    Ok(out)
+    Ok((out, velocities))
 }
 
 fn latitude(file: &str, line: usize, field: &str, token: &str) -> Result<f64, IoError> {
@@ -1421,6 +1475,30 @@ mod tests {
         );
         let e = parse_gnss(&GNSS.replace("456251.000", "456250.000"), "g.txt").unwrap_err();
         assert!(e.to_string().starts_with("g.txt:2: field `time`: "), "{e}");
+        // 13 columns: with the antenna velocity and its σ; 8 to 12: an error naming the column.
+        let with_velocity = GNSS.replace(" 0.019 \n", " 0.019 0.5 -1.25 0.01 0.02 0.02 0.05\n");
+        let (fixes, velocities) = parse_gnss_records(&with_velocity, "g.txt").unwrap();
+        assert_eq!((fixes.len(), velocities.len()), (2, 2));
+        assert_eq!(velocities[1].time, GpsTime(456251.0));
+        assert_eq!(velocities[0].vel_in_ned, Vector3::new(0.5, -1.25, 0.01));
+        assert_eq!(velocities[0].sigma_ned, [0.02, 0.02, 0.05]);
+        let e = parse_gnss_records(&GNSS.replace(" 0.019 \n", " 0.019 0.5 -1.25\n"), "g.txt")
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("g.txt:1: field `vel_d_m_per_s`: missing"),
+            "{e}"
+        );
+        let e = parse_gnss_records(
+            &with_velocity.replacen("0.02 0.05", "0.02 -0.05", 1),
+            "g.txt",
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("g.txt:1: field `sigma_vel_d_m_per_s`: must be > 0"),
+            "{e}"
+        );
         let e = parse_gnss("1 2 3\n", "g.txt").unwrap_err();
         assert!(
             e.to_string()

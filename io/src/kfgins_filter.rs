@@ -12,6 +12,7 @@
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use orient_ins::error_state::ImuNoise;
 use orient_ins::integration::{InitialState, IntegrationOptions, SensorEstimate, SensorSigma};
+use orient_ins::gate::GateOptions;
 use orient_ins::nhc::NonHolonomic;
 use orient_ins::{
     roll_pitch_heading_from_rot_nav_from_body, rot_nav_from_body_from_roll_pitch_heading, Geodetic,
@@ -124,6 +125,10 @@ pub fn config_for(
 ) -> KfGinsConfig {
     let noise = &options.imu_noise;
     let lever_arm_in_body = &options.lever_arm_in_body;
+    let (gate, default_gate) = (&options.gate, GateOptions::default());
+    fn differs<T: PartialEq>(value: T, default: T) -> Option<T> {
+        (value != default).then_some(value)
+    }
     let sensor_sigma = options.initial_sensor_sigma;
     let s = &initial.state;
     let (roll, pitch, yaw) = roll_pitch_heading_from_rot_nav_from_body(
@@ -165,10 +170,12 @@ pub fn config_for(
             corr_time_h: noise.correlation_time / 3600.0,
         },
         antenna_lever_arm_in_body_m: arr(lever_arm_in_body, 1.0),
-        gate_probability: None,
-        gate_max_refusals: None,
-        gate_max_refused_time_s: None,
-        gate_reaction: None,
+        // The gate keys where they differ from the defaults (so the file stays KF-GINS's
+        // where it can, and `filter_setup` gives the options' gate back either way).
+        gate_probability: differs(gate.probability, default_gate.probability),
+        gate_max_refusals: differs(gate.max_refusals as u64, default_gate.max_refusals as u64),
+        gate_max_refused_time_s: differs(gate.max_refused_s, default_gate.max_refused_s),
+        gate_reaction: differs(gate.reaction, default_gate.reaction),
         nhc_std_m_per_s: options.nhc.map(|c| c.sigma_lateral),
     }
 }
@@ -244,5 +251,29 @@ mod tests {
         );
         assert!((back.state.position.lat - state.position.lat).abs() < 1e-15);
         assert!(close(&opts.lever_arm_in_body, &lever));
+        assert_eq!(opts.gate, options.gate);
+        assert_eq!(config.gate_probability, None, "defaults are not written");
+
+        // A gate and constraints of its own survive the round trip, also through the text.
+        let mut custom = options.clone();
+        custom.gate = GateOptions {
+            probability: 0.99,
+            max_refusals: 3,
+            max_refused_s: 2.5,
+            reaction: orient_ins::gate::Reacquire::Reset,
+        };
+        custom.nhc = Some(NonHolonomic {
+            sigma_lateral: 0.05,
+            sigma_vertical: 0.05,
+            ..NonHolonomic::default()
+        });
+        let config = config_for("imu.txt", "gnss.txt", 200.0, &custom, &initial);
+        let dir = crate::test_support::temp_dir("config-for-gate");
+        let path = dir.join("c.yaml");
+        crate::kfgins::write_config(&path, &config).unwrap();
+        let reread = crate::kfgins::read_config(&path).unwrap();
+        let (opts, _) = filter_setup(&reread, GpsTime(1000.0));
+        assert_eq!(opts.gate, custom.gate);
+        assert_eq!(opts.nhc, custom.nhc);
     }
 }
