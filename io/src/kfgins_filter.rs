@@ -11,8 +11,8 @@
 
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use orient_ins::error_state::ImuNoise;
-use orient_ins::integration::{InitialState, IntegrationOptions, SensorEstimate, SensorSigma};
 use orient_ins::gate::GateOptions;
+use orient_ins::integration::{InitialState, IntegrationOptions, SensorEstimate, SensorSigma};
 use orient_ins::nhc::NonHolonomic;
 use orient_ins::{
     roll_pitch_heading_from_rot_nav_from_body, rot_nav_from_body_from_roll_pitch_heading, Geodetic,
