@@ -11,7 +11,6 @@ mod common;
 
 use std::path::Path;
 
-use orient_ins::integration::Measurement;
 use orient_ins::motion_alignment::MotionAlignment;
 use orient_ins::processing::{process, Processed, ProcessingOptions};
 use orient_ins::sensors::GnssFix;
@@ -80,14 +79,7 @@ fn run(input: &InsInput, outages: &[(f64, f64)]) -> Processed {
 }
 
 fn fixes(input: &InsInput) -> Vec<GnssFix> {
-    input
-        .measurements
-        .iter()
-        .filter_map(|m| match m {
-            Measurement::Position(f) => Some(*f),
-            _ => None,
-        })
-        .collect()
+    input.fixes()
 }
 
 /// Horizontal RMS (m) of `epochs`' antenna at `fixes`.

@@ -4,8 +4,6 @@
 use std::fmt::Write as _;
 
 use orient_ins::diagnose::{diagnose, DiagnoseOptions, Estimate};
-use orient_ins::integration::Measurement;
-use orient_ins::sensors::GnssFix;
 use serde::Serialize;
 
 use crate::ins_processing::InsInput;
@@ -42,18 +40,10 @@ fn json(e: Option<Estimate>, scale: f64) -> Option<EstimateJson> {
 
 /// Diagnoses the IMU and GNSS of `input` (its configuration's window).
 pub fn diagnose_input(input: &InsInput) -> DiagnosisJson {
-    let fixes: Vec<GnssFix> = input
-        .measurements
-        .iter()
-        .filter_map(|m| match m {
-            Measurement::Position(f) => Some(*f),
-            _ => None,
-        })
-        .collect();
     let d = diagnose(
         &input.integration.ellipsoid,
         &input.imu,
-        &fixes,
+        &input.fixes(),
         &DiagnoseOptions::default(),
     );
     DiagnosisJson {

@@ -169,18 +169,24 @@ pub fn read_input_with_progress(
     })
 }
 
+impl InsInput {
+    /// The GNSS position fixes among the measurements, in time order.
+    pub fn fixes(&self) -> Vec<GnssFix> {
+        self.measurements
+            .iter()
+            .filter_map(|m| match m {
+                Measurement::Position(f) => Some(*f),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
 /// Replaces the configuration's initial state (its attitude above all) by the in-motion
 /// alignment ([`orient_ins::motion_alignment`]) from the GNSS fixes and the IMU, and starts the
 /// run at its epoch (the increments before it are dropped). The error names the IMU file.
 pub fn align_input_in_motion(input: &mut InsInput, opts: &MotionAlignment) -> Result<(), IoError> {
-    let fixes: Vec<GnssFix> = input
-        .measurements
-        .iter()
-        .filter_map(|m| match m {
-            Measurement::Position(f) => Some(*f),
-            _ => None,
-        })
-        .collect();
+    let fixes = input.fixes();
     let aligned = align_in_motion(
         &input.integration.ellipsoid,
         &input.imu,
