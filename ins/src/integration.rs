@@ -1,6 +1,7 @@
 //! The loosely coupled GNSS/INS filter: strapdown mechanization of the compensated IMU
 //! increments, an error-state Kalman filter ([`crate::error_state`]) with closed-loop feedback,
-//! GNSS position and velocity updates with the lever arm, zero-velocity updates, χ² gating with
+//! GNSS position and velocity updates with the lever arm, zero-velocity updates, non-holonomic
+//! constraints ([`crate::nhc`]), χ² gating with
 //! re-acquisition after a run of refusals ([`crate::gate`]).
 //!
 //! The covariance is propagated in steps of at most [`IntegrationOptions::propagation_interval`]

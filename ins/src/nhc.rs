@@ -11,7 +11,9 @@
 //!
 //! Applied at the end of every covariance propagation step (at most 0.1 s) while the filter's
 //! horizontal speed is at least `min_speed` (below it, at rest or turning on the spot, the
-//! constraint carries little and a skid-steered vehicle violates it most).
+//! constraint carries little and a skid-steered vehicle violates it most). Each is an update, so
+//! a kept epoch (the smoother's storage: about 10.6 kB per epoch for 21 states, i.e. about
+//! 38 MB per hour of driving at 0.1 s steps instead of 4 MB at the 1 s default).
 
 /// The constraint's σ and when it applies.
 #[derive(Debug, Clone, Copy, PartialEq)]
