@@ -13,7 +13,7 @@
 //! horizontal speed is at least `min_speed` (below it, at rest or turning on the spot, the
 //! constraint carries little and a skid-steered vehicle violates it most). Each is an update, so
 //! a kept epoch (the smoother's storage: about 10.6 kB per epoch for 21 states, i.e. about
-//! 38 MB per hour of driving at 0.1 s steps instead of 4 MB at the 1 s default).
+//! 380 MB per hour of driving at 0.1 s steps instead of 38 MB at the 1 s default).
 
 /// The constraint's σ and when it applies.
 #[derive(Debug, Clone, Copy, PartialEq)]
