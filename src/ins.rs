@@ -8,14 +8,17 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use orient_ins::error_state::StateSelection;
+use orient_ins::motion_alignment::MotionAlignment;
 use orient_ins::processing::{process_with_progress, ProcessingOptions};
 use orient_ins::Progress;
 use orient_io::ins_processing::{
-    read_input_with_progress, write_solution_with_progress, InsPaths, InsSummary,
+    align_input_in_motion, read_input, read_input_with_progress, write_solution_with_progress,
+    InsPaths, InsSummary,
 };
 
 use orient_io::html_report::ins::ins_page;
 use orient_io::html_report::write_page;
+use orient_io::ins_diagnosis::diagnose_input;
 
 use crate::progress::Reporter;
 
@@ -61,6 +64,7 @@ pub fn run(
     options: &ProcessingOptions,
     week: u32,
     gate: Option<f64>,
+    align_in_motion: bool,
     json: bool,
     html: Option<&Path>,
 ) -> Result<()> {
@@ -69,6 +73,9 @@ pub fn run(
     let mut input = read_input_with_progress(paths, &mut progress)?;
     if let Some(p) = gate {
         input.integration.gate.probability = p;
+    }
+    if align_in_motion {
+        align_input_in_motion(&mut input, &MotionAlignment::default())?;
     }
     let processed = process_with_progress(
         &input.integration,
@@ -98,9 +105,24 @@ pub fn run(
         files: &files,
         selection: options.selection,
         zupt: options.zupt,
+        nhc: options.nhc || input.integration.nhc.is_some(),
         output_interval_s: options.output_interval_s,
+        gnss_outages: &options.gnss_outages,
     };
     let document = summary.json();
+    if json {
+        println!("{}", serde_json::to_string(&document)?);
+    } else {
+        print!("{}", document.text());
+    }
+    Ok(())
+}
+
+/// `--diagnose`: reads the run's files and prints the time offset and mounting yaw
+/// (`json`: as one JSON object); no filter, nothing written.
+pub fn diagnose(paths: &InsPaths, json: bool) -> Result<()> {
+    let input = read_input(paths)?;
+    let document = diagnose_input(&input);
     if json {
         println!("{}", serde_json::to_string(&document)?);
     } else {

@@ -21,6 +21,7 @@ mod detect;
 mod georef;
 mod gnss_ins_args;
 mod ins;
+mod outage_arg;
 mod outcome;
 mod output_args;
 mod progress;
@@ -112,6 +113,21 @@ enum Command {
         /// specific force and rate, no horizontal acceleration, speed below 0.5 m/s; σ 2 mm/s).
         #[arg(long)]
         zupt: bool,
+        /// Non-holonomic constraints of a wheeled vehicle: no lateral or vertical velocity in
+        /// the body frame (σ 0.1 m/s each, every propagation step while moving faster than
+        /// 0.1 m/s; the body axes must be the vehicle's: docs/conventions.md §KF-GINS).
+        #[arg(long)]
+        nhc: bool,
+        /// In-motion alignment: start once the GNSS fixes show ≥ 0.2 m/s, with the heading
+        /// from the GNSS course, roll and pitch by levelling against the GNSS acceleration —
+        /// the configuration's initial state (its heading above all) is not used.
+        #[arg(long)]
+        align_in_motion: bool,
+        /// Only diagnose the data, no filter: the IMU–GNSS time offset (GNSS course changes
+        /// against the z gyro) and the yaw of the IMU axes against the vehicle's (climb
+        /// against accelerometer tilt), each with σ (docs/conventions.md §KF-GINS).
+        #[arg(long)]
+        diagnose: bool,
         /// Output folder instead of the configuration's `outputpath` (`sbet.out`,
         /// `smrmsg.out` as written: docs/conventions.md §SBET, §SMRMSG).
         #[arg(long, value_name = "DIR")]
@@ -128,6 +144,11 @@ enum Command {
         /// docs/conventions.md §KF-GINS).
         #[arg(long, value_name = "P", value_parser = ins::gate_probability)]
         gate: Option<f64>,
+        /// Withhold the GNSS measurements in `START:END`, seconds from the first IMU epoch
+        /// processed (repeatable), and report the solution's antenna error at the withheld
+        /// fixes, forward and (with `--smooth`) smoothed.
+        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = outage_arg::outage)]
+        gnss_outages: Vec<(f64, f64)>,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
@@ -172,7 +193,7 @@ enum Command {
         #[arg(long, default_value_t = InsSimulationSpec::default().seed)]
         seed: u64,
         /// GNSS outage `START:END` in seconds from the start (repeatable).
-        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = simulate::outage)]
+        #[arg(long = "gnss-outage", value_name = "START:END", value_parser = outage_arg::outage)]
         gnss_outages: Vec<(f64, f64)>,
     },
     /// Direct georeferencing (seed eq. 7) of a project's image points from GPS/INS
@@ -318,15 +339,36 @@ fn run(cli: Cli) -> Result<()> {
             config,
             imu,
             gnss,
+            out,
+            json,
+            diagnose: true,
+            ..
+        } => ins::diagnose(
+            &InsPaths {
+                config,
+                imu,
+                gnss,
+                out,
+            },
+            json,
+        )?,
+        Command::Ins {
+            config,
+            imu,
+            gnss,
             smooth,
             states,
             zupt,
+            nhc,
+            align_in_motion,
             out,
             output_interval,
             week,
             gate,
+            gnss_outages,
             json,
             html,
+            ..
         } => ins::run(
             &InsPaths {
                 config,
@@ -338,10 +380,13 @@ fn run(cli: Cli) -> Result<()> {
                 selection: states.into(),
                 smooth,
                 zupt,
+                nhc,
                 output_interval_s: output_interval,
+                gnss_outages,
             },
             week,
             gate,
+            align_in_motion,
             json,
             html.as_deref(),
         )?,

@@ -15,6 +15,7 @@
 //!   (geodetic, ECEF, UTM) to and from the local map frame;
 //! * [`mechanization`] — strapdown mechanization on increments in NED and its inverse;
 //! * [`alignment`] — stationary coarse alignment, heading from GNSS velocity;
+//!   [`motion_alignment`] — in-motion alignment of a land vehicle from GNSS course and levelling;
 //! * [`trajectory`] — motion plans → truth and ideal IMU increments (the simulator's core);
 //! * [`sampling`] — `NavSample` at any time (e.g. camera exposures), the pose at a time offset;
 //! * [`kalman`] — the generic prediction, (χ²-gated, Joseph-form) update and RTS smoother;
@@ -27,7 +28,10 @@
 //! * [`integration`] — the GNSS/INS forward filter (closed loop, lever arm, ZUPT, χ² gate);
 //! * [`gate`] — the χ² gate and its re-acquisition after a run of refusals;
 //! * [`smoother`] — the RTS smoother over it and the solution at every epoch;
-//! * [`zupt`] — stillness detection for automatic zero-velocity updates.
+//! * [`zupt`] — stillness detection for automatic zero-velocity updates;
+//! * [`nhc`] — non-holonomic constraints of a wheeled vehicle;
+//! * [`diagnose`] — IMU–GNSS time offset and mounting yaw of a land-vehicle data set;
+//! * [`withheld`] — GNSS outages imposed on a run and a solution's errors at GNSS fixes.
 //!
 //! ## Conventions
 //!
@@ -38,6 +42,7 @@
 pub mod alignment;
 pub mod crs;
 pub mod data_set;
+pub mod diagnose;
 pub mod error;
 pub mod error_state;
 pub mod euler;
@@ -46,6 +51,8 @@ pub mod geodesy;
 pub mod integration;
 pub mod kalman;
 pub mod mechanization;
+pub mod motion_alignment;
+pub mod nhc;
 pub mod processing;
 pub mod progress;
 pub mod rotation;
@@ -56,6 +63,7 @@ pub mod smoother;
 pub mod time;
 pub mod tmerc;
 pub mod trajectory;
+pub mod withheld;
 pub mod zupt;
 
 pub use alignment::{coarse_alignment, heading_from_velocity, AlignmentError};

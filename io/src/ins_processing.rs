@@ -10,15 +10,20 @@ use std::time::Instant;
 
 use orient_ins::error_state::StateSelection;
 use orient_ins::integration::{InitialState, IntegrationOptions, Measurement, MeasurementKind};
+use orient_ins::motion_alignment::{align_in_motion, Aligned, MotionAlignment};
 use orient_ins::processing::{
     body_kinematics, sensor_estimates, update_stats, Processed, SensorBlock,
 };
 use orient_ins::progress::{ignore_progress, ProgressFn, StepCounter};
+use orient_ins::sensors::GnssFix;
 use orient_ins::smoother::SolutionEpoch;
+use orient_ins::withheld::horizontal_rms_max;
 use orient_ins::{GpsTime, ImuIncrement, NavState, ARCSEC};
 use serde::Serialize;
 
-use crate::kfgins::{find_imu_gaps, read_config, read_gnss, read_imu, write_nav, ImuGap};
+use crate::kfgins::{
+    find_imu_gaps, read_config, read_gnss_with_velocity, read_imu, write_nav, ImuGap,
+};
 use crate::kfgins_filter::filter_setup;
 use crate::sbet::{write_sbet, write_smrmsg, SbetRecord, SmrmsgRecord};
 use crate::IoError;
@@ -55,6 +60,9 @@ pub struct InsInput {
     pub integration: IntegrationOptions,
     /// The initial state at the first increment of `imu`.
     pub initial: InitialState,
+    /// The in-motion alignment that replaced the configuration's initial state and cut `imu`
+    /// to its epoch ([`align_input_in_motion`]), if any.
+    pub alignment: Option<Aligned>,
     /// Wall-clock time of reading (s).
     pub read_seconds: f64,
 }
@@ -109,7 +117,7 @@ pub fn read_input_with_progress(
     };
     let all_imu = read_imu(&imu_path)?;
     report.step();
-    let gnss = read_gnss(&gnss_path)?;
+    let (gnss, velocities) = read_gnss_with_velocity(&gnss_path)?;
     report.step();
 
     // The processing window.
@@ -137,7 +145,14 @@ pub fn read_input_with_progress(
     }
     let imu = all_imu[first..=last].to_vec();
     let gaps = find_imu_gaps(&imu, config.imu_data_rate_hz);
-    let measurements = gnss.iter().map(|f| Measurement::Position(*f)).collect();
+    // Positions and (13-column files) velocities, in time order; at one epoch the position
+    // first.
+    let mut measurements: Vec<Measurement> = gnss
+        .iter()
+        .map(|f| Measurement::Position(*f))
+        .chain(velocities.iter().map(|v| Measurement::Velocity(*v)))
+        .collect();
+    measurements.sort_by(|a, b| a.time().seconds().total_cmp(&b.time().seconds()));
     let (integration, initial) = filter_setup(&config, imu[0].time);
     Ok(InsInput {
         imu_path,
@@ -149,8 +164,46 @@ pub fn read_input_with_progress(
         measurements,
         integration,
         initial,
+        alignment: None,
         read_seconds: clock.elapsed().as_secs_f64(),
     })
+}
+
+impl InsInput {
+    /// The GNSS position fixes among the measurements, in time order.
+    pub fn fixes(&self) -> Vec<GnssFix> {
+        self.measurements
+            .iter()
+            .filter_map(|m| match m {
+                Measurement::Position(f) => Some(*f),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
+/// Replaces the configuration's initial state (its attitude above all) by the in-motion
+/// alignment ([`orient_ins::motion_alignment`]) from the GNSS fixes and the IMU, and starts the
+/// run at its epoch (the increments before it are dropped). The error names the IMU file.
+pub fn align_input_in_motion(input: &mut InsInput, opts: &MotionAlignment) -> Result<(), IoError> {
+    let fixes = input.fixes();
+    let aligned = align_in_motion(
+        &input.integration.ellipsoid,
+        &input.imu,
+        &fixes,
+        &input.integration.lever_arm_in_body,
+        input.initial.sensors,
+        opts,
+    )
+    .map_err(|e| IoError::Invalid {
+        file: input.imu_path.display().to_string(),
+        field: "in-motion alignment".into(),
+        message: e.to_string(),
+    })?;
+    input.imu.drain(..aligned.start_index);
+    input.initial = aligned.initial;
+    input.alignment = Some(aligned);
+    Ok(())
 }
 
 /// The files [`write_solution`] wrote.
@@ -279,7 +332,10 @@ pub struct InsSummary<'a> {
     /// The selection the run used (its name is printed).
     pub selection: StateSelection,
     pub zupt: bool,
+    pub nhc: bool,
     pub output_interval_s: f64,
+    /// The imposed GNSS outages (s from the first IMU epoch).
+    pub gnss_outages: &'a [(f64, f64)],
 }
 
 /// One sensor block of the JSON summary.
@@ -332,12 +388,38 @@ pub struct ReacquisitionJson {
     pub nis: f64,
 }
 
+/// The imposed GNSS outages and the solution's antenna errors at the withheld fixes in the
+/// JSON summary (`--gnss-outage`).
+#[derive(Debug, Clone, Serialize)]
+pub struct WithheldJson {
+    /// `[start, end)` s from the first IMU epoch.
+    pub outages_s: Vec<[f64; 2]>,
+    pub fixes: usize,
+    /// Horizontal RMS and largest horizontal error of the forward solution (m).
+    pub forward_horizontal_rms_m: Option<f64>,
+    pub forward_horizontal_max_m: Option<f64>,
+    /// The same of the smoothed solution (with `--smooth`).
+    pub smoothed_horizontal_rms_m: Option<f64>,
+    pub smoothed_horizontal_max_m: Option<f64>,
+}
+
+/// The in-motion alignment in the JSON summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct AlignmentJson {
+    #[serde(rename = "time_s")]
+    pub time: GpsTime,
+    pub speed_m_per_s: f64,
+    pub roll_pitch_heading_deg: [f64; 3],
+    pub sigma_roll_pitch_heading_deg: [f64; 3],
+}
+
 /// The name of a measurement kind in summaries.
 fn kind_name(kind: MeasurementKind) -> &'static str {
     match kind {
         MeasurementKind::Position => "position",
         MeasurementKind::Velocity => "velocity",
         MeasurementKind::ZeroVelocity => "zero velocity",
+        MeasurementKind::NonHolonomic => "non-holonomic",
     }
 }
 
@@ -376,6 +458,12 @@ pub struct InsSummaryJson {
     pub gnss_innovation_rms_ned_m: [f64; 3],
     pub gnss_mean_nis: f64,
     pub gnss_over_gate: usize,
+    /// Mean NIS of the fixes within the gate (`null` without any).
+    pub gnss_mean_nis_within_gate: Option<f64>,
+    /// GNSS velocity updates (13-column GNSS files): accepted, refused, innovation RMS N, E, D.
+    pub gnss_velocity_accepted: usize,
+    pub gnss_velocity_refused: usize,
+    pub gnss_velocity_innovation_rms_ned_m_per_s: [f64; 3],
     pub gate: GateJson,
     pub reacquisitions: Vec<ReacquisitionJson>,
     /// Automatic zero-velocity updates: on, accepted, refused, velocity RMS at them (m/s).
@@ -383,8 +471,19 @@ pub struct InsSummaryJson {
     pub zupt_accepted: usize,
     pub zupt_refused: usize,
     pub zupt_velocity_rms_ned_m_per_s: [f64; 3],
+    /// Non-holonomic constraints: on, accepted, refused, body velocity RMS (x 0, y, z; m/s),
+    /// mean NIS (2 if consistent; `null` without any).
+    pub nhc: bool,
+    pub nhc_accepted: usize,
+    pub nhc_refused: usize,
+    pub nhc_velocity_rms_body_m_per_s: [f64; 3],
+    pub nhc_mean_nis: Option<f64>,
     pub sensors: std::collections::BTreeMap<String, SensorJson>,
     pub last_epoch: Option<LastEpochJson>,
+    /// Imposed GNSS outages (`None` without `--gnss-outage`).
+    pub withheld: Option<WithheldJson>,
+    /// The in-motion alignment (`None` without `--align-in-motion`).
+    pub alignment: Option<AlignmentJson>,
     pub smoothed: bool,
     pub epochs_written: usize,
     /// The output interval (s; 0: every IMU epoch).
@@ -451,11 +550,30 @@ impl InsSummary<'_> {
         [&self.files.nav, &self.files.sbet, &self.files.smrmsg].map(|p| p.display().to_string())
     }
 
+    fn withheld(&self) -> Option<WithheldJson> {
+        if self.gnss_outages.is_empty() {
+            return None;
+        }
+        let p = self.processed;
+        let forward = horizontal_rms_max(&p.withheld_forward);
+        let smoothed = p.withheld_smoothed.as_deref().and_then(horizontal_rms_max);
+        Some(WithheldJson {
+            outages_s: self.gnss_outages.iter().map(|&(a, b)| [a, b]).collect(),
+            fixes: p.withheld.len(),
+            forward_horizontal_rms_m: forward.map(|f| f.0),
+            forward_horizontal_max_m: forward.map(|f| f.1),
+            smoothed_horizontal_rms_m: smoothed.map(|s| s.0),
+            smoothed_horizontal_max_m: smoothed.map(|s| s.1),
+        })
+    }
+
     /// The JSON summary.
     pub fn json(&self) -> InsSummaryJson {
         let (input, pass) = (self.input, &self.processed.pass);
         let gnss = update_stats(pass, MeasurementKind::Position);
         let zupt = update_stats(pass, MeasurementKind::ZeroVelocity);
+        let nhc = update_stats(pass, MeasurementKind::NonHolonomic);
+        let velocity = update_stats(pass, MeasurementKind::Velocity);
         let sensors = self
             .sensor_blocks()
             .into_iter()
@@ -499,6 +617,10 @@ impl InsSummary<'_> {
             gnss_innovation_rms_ned_m: gnss.innovation_rms_ned,
             gnss_mean_nis: gnss.mean_nis,
             gnss_over_gate: gnss.over_gate,
+            gnss_mean_nis_within_gate: Some(gnss.mean_nis_within_gate).filter(|v| v.is_finite()),
+            gnss_velocity_accepted: velocity.accepted,
+            gnss_velocity_refused: velocity.refused,
+            gnss_velocity_innovation_rms_ned_m_per_s: velocity.innovation_rms_ned,
             gate: GateJson {
                 probability: input.integration.gate.probability,
                 max_refusals: input.integration.gate.max_refusals,
@@ -520,8 +642,25 @@ impl InsSummary<'_> {
             zupt_accepted: zupt.accepted,
             zupt_refused: zupt.refused,
             zupt_velocity_rms_ned_m_per_s: zupt.innovation_rms_ned,
+            nhc: self.nhc,
+            nhc_accepted: nhc.accepted,
+            nhc_refused: nhc.refused,
+            nhc_velocity_rms_body_m_per_s: nhc.innovation_rms_ned,
+            nhc_mean_nis: Some(nhc.mean_nis).filter(|v| v.is_finite()),
             sensors,
             last_epoch,
+            withheld: self.withheld(),
+            alignment: input.alignment.map(|a| AlignmentJson {
+                time: a.initial.state.time,
+                speed_m_per_s: a.speed,
+                roll_pitch_heading_deg: [a.roll, a.pitch, a.heading].map(f64::to_degrees),
+                sigma_roll_pitch_heading_deg: [
+                    a.initial.sigma_att_ned.x,
+                    a.initial.sigma_att_ned.y,
+                    a.initial.sigma_att_ned.z,
+                ]
+                .map(f64::to_degrees),
+            }),
             smoothed: self.processed.smoothed,
             epochs_written: self.processed.epochs.len(),
             output_interval_s: self.output_interval_s,
@@ -581,7 +720,7 @@ impl InsSummaryJson {
         let (rms, gate) = (self.gnss_innovation_rms_ned_m, &self.gate);
         let _ = writeln!(
             t,
-            "GNSS position updates: {} accepted, {} refused by the χ² gate ({}), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m; mean NIS {:.2} (3 if consistent), {} over the gate",
+            "GNSS position updates: {} accepted, {} refused by the χ² gate ({}), {} outside the IMU data; innovation RMS N {:.4} E {:.4} D {:.4} m; mean NIS {:.2} (3 if consistent), {} over the gate, {} within it",
             self.gnss_accepted,
             self.gnss_refused,
             gate.probability,
@@ -590,8 +729,18 @@ impl InsSummaryJson {
             rms[1],
             rms[2],
             self.gnss_mean_nis,
-            self.gnss_over_gate
+            self.gnss_over_gate,
+            self.gnss_mean_nis_within_gate
+                .map_or("–".to_string(), |v| format!("{v:.2}"))
         );
+        if self.gnss_velocity_accepted + self.gnss_velocity_refused > 0 {
+            let rms = self.gnss_velocity_innovation_rms_ned_m_per_s;
+            let _ = writeln!(
+                t,
+                "GNSS velocity updates: {} accepted, {} refused; innovation RMS N {:.4} E {:.4} D {:.4} m/s",
+                self.gnss_velocity_accepted, self.gnss_velocity_refused, rms[0], rms[1], rms[2]
+            );
+        }
         let times: Vec<String> = self
             .reacquisitions
             .iter()
@@ -617,6 +766,18 @@ impl InsSummaryJson {
                 self.zupt_accepted, self.zupt_refused, rms[0], rms[1], rms[2]
             );
         }
+        if self.nhc {
+            let rms = self.nhc_velocity_rms_body_m_per_s;
+            let _ = writeln!(
+                t,
+                "non-holonomic constraints: {} accepted, {} refused; body velocity RMS at them lateral {:.4} vertical {:.4} m/s; mean NIS {} (2 if consistent)",
+                self.nhc_accepted,
+                self.nhc_refused,
+                rms[1],
+                rms[2],
+                self.nhc_mean_nis.map_or("–".to_string(), |v| format!("{v:.2}"))
+            );
+        }
         let _ = writeln!(t, "final sensor estimates (± 1σ):");
         for (name, e) in &self.sensors {
             let (v, s) = (e.value, e.sigma);
@@ -632,6 +793,32 @@ impl InsSummaryJson {
                 t,
                 "σ at the last epoch: position N {:.4} E {:.4} D {:.4} m, roll {:.2}″ pitch {:.2}″ heading {:.2}″",
                 p[0], p[1], p[2], a[0], a[1], a[2]
+            );
+        }
+        if let Some(a) = &self.alignment {
+            let (v, s) = (a.roll_pitch_heading_deg, a.sigma_roll_pitch_heading_deg);
+            let _ = writeln!(
+                t,
+                "in-motion alignment at {:.3} s ({:.2} m/s): roll {:.2}° pitch {:.2}° heading {:.2}° (σ {:.1}° {:.1}° {:.1}°), the configuration's initial state replaced",
+                a.time, a.speed_m_per_s, v[0], v[1], v[2], s[0], s[1], s[2]
+            );
+        }
+        if let Some(w) = &self.withheld {
+            let outages: Vec<String> = w
+                .outages_s
+                .iter()
+                .map(|[a, b]| format!("{a}–{b}"))
+                .collect();
+            let m = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
+            let _ = writeln!(
+                t,
+                "imposed GNSS outages {} s: {} fixes withheld; antenna error at them, horizontal RMS (max): forward {} ({}) m, smoothed {} ({}) m",
+                outages.join(", "),
+                w.fixes,
+                m(w.forward_horizontal_rms_m),
+                m(w.forward_horizontal_max_m),
+                m(w.smoothed_horizontal_rms_m),
+                m(w.smoothed_horizontal_max_m)
             );
         }
         let _ = writeln!(
