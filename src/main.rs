@@ -84,7 +84,7 @@ enum Command {
     /// by direct georeferencing, the GPS/INS orientations weighted in the adjustment with the
     /// boresight, offset and time offset estimated) or a PhotoModeler text export (with
     /// `--control`; its orientation as initial values, camera fixed) — and print the report.
-    Adjust(adjust::AdjustArgs),
+    Adjust(Box<adjust::AdjustArgs>),
     /// Process IMU + GNSS data with the GNSS/INS filter (and RTS smoother): a KF-GINS YAML
     /// configuration (initial state and σ, IMU noise, lever arm, time window; relative paths
     /// from the configuration's folder) → `navresult.nav` (KF-GINS navigation result),

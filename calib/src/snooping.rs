@@ -155,7 +155,7 @@ impl SnoopReport {
             ),
         };
         self.largest_remaining = Some((statistic.abs(), critical, label(net, worst)));
-        if !(statistic.abs() > critical) {
+        if statistic.abs() <= critical || statistic.is_nan() {
             return false;
         }
         if self.rejected.len() >= self.max_rejections {
