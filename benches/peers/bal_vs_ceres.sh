@@ -49,17 +49,8 @@ if [ ! -f "$FILE" ]; then echo "no such file: $FILE" >&2; exit 2; fi
 FILE="$(cd "$(dirname "$FILE")" && pwd)/$(basename "$FILE")"
 
 # (a) the Python environment with Ceres
-STAMP="$VENV/.peers-pins"
-if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "${PINS[*]}" ] \
-   || ! "$VENV/bin/python" -c "import numpy, pycolmap, pyceres" >/dev/null 2>&1; then
-  echo "setting up $VENV (${PINS[*]}) ..." >&2
-  PY="$(command -v python3 || true)"
-  [ -n "$PY" ] || { echo "python3 is needed (Debian: apt-get install python3 python3-venv)" >&2; exit 1; }
-  [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV" \
-    || { echo "python3 -m venv failed (Debian: apt-get install python3-venv)" >&2; exit 1; }
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "${PINS[@]}" >&2
-  echo "${PINS[*]}" > "$STAMP"
-fi
+source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
+peer_venv "$VENV" "numpy, pycolmap, pyceres" "${PINS[@]}"
 
 # (a') the native Ceres peer (formulation cxx only)
 CXX_ARGS=()

@@ -65,19 +65,8 @@ OUT="$(cd "$OUT" && pwd)"
 say() { echo "$@" >&2; }
 
 # (a) the Python environment with OpenCV
-STAMP="$VENV/.peers-pins"
-if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "${PINS[*]}" ] \
-   || ! "$VENV/bin/python" -c "import cv2, numpy" >/dev/null 2>&1; then
-  say "setting up $VENV (${PINS[*]}) ..."
-  PY="$(command -v python3 || true)"
-  [ -n "$PY" ] || { say "python3 is needed (Debian: apt-get install python3 python3-venv)"; exit 1; }
-  mkdir -p "$(dirname "$VENV")"
-  [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV" \
-    || { say "python3 -m venv failed (Debian: apt-get install python3-venv)"; exit 1; }
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "${PINS[@]}" >&2
-  echo "${PINS[*]}" > "$STAMP"
-fi
-PYTHON="$VENV/bin/python"
+source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
+peer_venv "$VENV" "cv2, numpy" "${PINS[@]}"
 
 # (b) ours: render, detect, calibrate (writes the images and the points for the peer)
 if [ "$REUSE" = 1 ] && [ -f "$OUT/ours.json" ] && [ -f "$OUT/image_points.json" ]; then

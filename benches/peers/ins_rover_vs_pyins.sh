@@ -55,19 +55,8 @@ say() { echo "$@" >&2; }
 [ -f "$CONFIG" ] || { say "$CONFIG not found"; exit 2; }
 CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 
-STAMP="$VENV/.peers-pins"
-if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "${PINS[*]}" ] \
-   || ! "$VENV/bin/python" -c "import pyins, numba, pandas, scipy" >/dev/null 2>&1; then
-  say "setting up $VENV (${PINS[*]}) ..."
-  PY="$(command -v python3 || true)"
-  [ -n "$PY" ] || { say "python3 is needed (Debian: apt-get install python3 python3-venv)"; exit 1; }
-  mkdir -p "$(dirname "$VENV")"
-  [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV" \
-    || { say "python3 -m venv failed (Debian: apt-get install python3-venv)"; exit 1; }
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "${PINS[@]}" >&2
-  echo "${PINS[*]}" > "$STAMP"
-fi
-PYTHON="$VENV/bin/python"
+source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
+peer_venv "$VENV" "pyins, numba, pandas, scipy" "${PINS[@]}"
 PEER="$HERE/ins_rover_pyins.py"
 ORIENT="$ROOT/target/release/orient"
 
