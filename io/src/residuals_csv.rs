@@ -142,6 +142,6 @@ mod tests {
         let text = String::from_utf8(residuals_csv(&rows(), "r.csv").unwrap()).unwrap();
         std::fs::write(&path, text.replace(",42,", ",x,")).unwrap();
         let e = read_residuals_csv(&path).unwrap_err().to_string();
-        assert!(e.contains(":4: field `point`"), "{e}");
+        assert!(e.contains(":5: field `point`"), "{e}");
     }
 }
