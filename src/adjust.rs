@@ -16,6 +16,7 @@ use orient_calib::project::{
     adjust_project_with_progress, CheckPointMode, Datum, InitialValues, Project, ProjectOptions,
 };
 use orient_calib::snooping::{SnoopOptions, SnoopTest};
+use orient_calib::variance_components::VceOptions;
 use orient_ins::crs::Crs;
 use orient_io::adjustment_document::AdjustmentDocument;
 use orient_io::ins_poses::resolve_mounting;
@@ -65,6 +66,11 @@ pub struct AdjustArgs {
     /// (docs/reliability.md).
     #[arg(long, value_name = "LOSS:SCALE", value_parser = robust_loss)]
     robust: Option<RobustLoss>,
+    /// Variance-component estimation (Förstner): scale the σ of the image points, weighted
+    /// control, distances and GPS/INS poses until each group's a-posteriori variance factor is
+    /// 1 (before --snoop); the estimated σ factors are reported (docs/reliability.md).
+    #[arg(long)]
+    vce: bool,
     /// Worker threads (0 = all cores).
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -130,6 +136,7 @@ impl AdjustArgs {
                 max_rejections: self.max_rejections,
                 ..SnoopOptions::default()
             }),
+            vce: self.vce.then(VceOptions::default),
             ..ProjectOptions::default()
         };
         options.solver.num_threads = self.threads;

@@ -53,6 +53,7 @@ pub mod sensor_orientation;
 pub mod snooping;
 pub mod target_range;
 pub mod targets;
+pub mod variance_components;
 
 pub use check_points::{
     evaluate_check_points, CheckPoint, CheckPointOptions, CheckPointResult, CheckPointSummary,

@@ -27,6 +27,7 @@ use crate::sensor_orientation::{
     SystemCalibration,
 };
 use crate::snooping::{SnoopOptions, SnoopReport};
+use crate::variance_components::{VceOptions, VceReport};
 use crate::{CalibError, NetworkOptions};
 
 /// A project as read: its network (cameras, images, control and tie points, observations) and
@@ -68,6 +69,9 @@ pub struct ProjectOptions {
     pub bootstrap: NetworkOptions,
     /// Data snooping after the adjustment ([`crate::snooping`]); `None`: off.
     pub snoop: Option<SnoopOptions>,
+    /// Variance-component estimation before snooping ([`crate::variance_components`]);
+    /// `None`: the σ as given.
+    pub vce: Option<VceOptions>,
 }
 
 impl Default for ProjectOptions {
@@ -83,6 +87,7 @@ impl Default for ProjectOptions {
             check_points: CheckPointMode::default(),
             bootstrap: NetworkOptions::default(),
             snoop: None,
+            vce: None,
         }
     }
 }
@@ -120,6 +125,8 @@ pub struct ProjectAdjustment {
     /// What data snooping rejected, when it was asked for (the network and result are those
     /// after the rejections).
     pub snooping: Option<SnoopReport>,
+    /// The estimated variance components, when asked for (the network holds the scaled σ).
+    pub variance_components: Option<VceReport>,
 }
 
 /// `network` with the check points seen in ≥ 2 images added as tie points (reference = the
@@ -239,14 +246,24 @@ pub fn adjust_project_with_progress(
         InitialValues::AsGiven => None,
     };
     let mut snooping = options.snoop.map(SnoopReport::new);
+    let mut variance_components = options.vce.map(VceReport::new);
+    let mut estimating = variance_components.is_some();
     let mut round = 0;
     let result = loop {
-        round += 1;
         let result = match options.datum {
             Datum::Control => net.adjust_with_callback(&options.solver, iteration),
             Datum::Free => net.adjust_free_network_with_callback(&options.solver, iteration),
         }
         .map_err(|e| hint_mounting(CalibError::Adjustment(e), assumed_mounting))?;
+        if let (true, Some(report)) = (estimating, variance_components.as_mut()) {
+            estimating =
+                result.summary.termination.is_converged() && report.step(&mut net, &result);
+            if estimating || report.components.iter().any(|c| c.estimated) {
+                // Adjust once more with the last factors applied (or go on estimating).
+                continue;
+            }
+        }
+        round += 1;
         match snooping.as_mut() {
             Some(report) if result.summary.termination.is_converged() => {
                 if !report.step(&mut net, &result, round) {
@@ -316,5 +333,6 @@ pub fn adjust_project_with_progress(
         points,
         system,
         snooping,
+        variance_components,
     })
 }

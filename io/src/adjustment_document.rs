@@ -86,6 +86,9 @@ pub struct AdjustmentDocument {
     /// With `--robust`: the loss and the final weights of the image observations.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub robust: Option<RobustDocument>,
+    /// With `--vce`: the estimated variance components.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub variance_components: Option<VceDocument>,
     /// With `--snoop`: what data snooping rejected.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub snooping: Option<SnoopingDocument>,
@@ -130,6 +133,28 @@ pub struct RobustDocument {
     pub min_weight: f64,
     /// Image observations with a weight below 0.5.
     pub num_below_half: usize,
+}
+
+/// Variance-component estimation ([`orient_calib::variance_components`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VceDocument {
+    pub iterations: usize,
+    pub converged: bool,
+    pub groups: Vec<VceGroupDocument>,
+}
+
+/// One group's estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VceGroupDocument {
+    /// `image points`, `control points`, `distances`, `GPS/INS`.
+    pub group: String,
+    pub components: usize,
+    /// The group's share of the redundancy (Σ r).
+    pub redundancy: f64,
+    /// Estimated σ over the given σ, and its standard deviation.
+    pub sigma_factor: f64,
+    pub sigma_factor_sigma: f64,
+    pub estimated: bool,
 }
 
 /// Data snooping ([`orient_calib::snooping`]).
@@ -336,6 +361,26 @@ impl AdjustmentDocument {
             seconds,
         );
         doc.points_in_crs = points_in_crs;
+        doc.variance_components = adjustment
+            .variance_components
+            .as_ref()
+            .map(|r| VceDocument {
+                iterations: r.iterations,
+                converged: r.converged,
+                groups: r
+                    .components
+                    .iter()
+                    .filter(|c| c.components > 0)
+                    .map(|c| VceGroupDocument {
+                        group: c.group.name().to_string(),
+                        components: c.components,
+                        redundancy: c.redundancy,
+                        sigma_factor: c.sigma_factor,
+                        sigma_factor_sigma: c.sigma_factor_sigma,
+                        estimated: c.estimated,
+                    })
+                    .collect(),
+            });
         doc.snooping = adjustment
             .snooping
             .as_ref()
@@ -420,6 +465,7 @@ impl AdjustmentDocument {
             points_in_crs: None,
             reliability: reliability_document(net, result),
             robust: robust_document(net, result),
+            variance_components: None,
             snooping: None,
         }
     }

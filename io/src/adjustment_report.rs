@@ -55,6 +55,7 @@ impl AdjustmentDocument {
         self.residuals_text(&mut s);
         self.reliability_text(&mut s);
         self.robust_text(&mut s);
+        self.variance_components_text(&mut s);
         self.snooping_text(&mut s);
         if let Some(rms) = self.point_sigma_rms_m {
             let _ = writeln!(s);
@@ -233,6 +234,33 @@ impl AdjustmentDocument {
              problem)",
             r.loss, r.scale, r.min_weight, r.num_below_half
         );
+    }
+
+    fn variance_components_text(&self, s: &mut String) {
+        let Some(v) = &self.variance_components else {
+            return;
+        };
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Variance components (Förstner, {} adjustments{}): estimated σ / given σ",
+            v.iterations,
+            if v.converged { "" } else { ", not converged" }
+        );
+        for g in &v.groups {
+            let _ = match g.estimated {
+                true => writeln!(
+                    s,
+                    "  {:<16} {:>8.4} ± {:.4}  ({} components, Σr {:.1})",
+                    g.group, g.sigma_factor, g.sigma_factor_sigma, g.components, g.redundancy
+                ),
+                false => writeln!(
+                    s,
+                    "  {:<16} not estimated (Σr {:.2})",
+                    g.group, g.redundancy
+                ),
+            };
+        }
     }
 
     fn snooping_text(&self, s: &mut String) {
