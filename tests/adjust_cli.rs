@@ -166,3 +166,44 @@ fn sxb_check_points_in_json() {
         }
     }
 }
+
+/// An image point outside the camera's frame (a y of 4294967297 or −5000 px on a 2272 × 1704
+/// camera) is refused at reading, naming the file, line and coordinate — not a numerical
+/// error of the adjustment, not a silently worse σ0.
+#[test]
+fn an_image_point_outside_the_frame_names_its_line() {
+    let Some(src) = common::shared_data("dbat/script/camcaldemo") else {
+        return;
+    };
+    for (name, y) in [("huge", "4294967297"), ("negative", "-5000")] {
+        let dir = common::scratch_dir(&format!("frame-{name}"));
+        for sub in ["", "measurements", "reference", "images"] {
+            std::fs::create_dir_all(dir.join(sub)).unwrap();
+            for e in std::fs::read_dir(src.join(sub)).unwrap().flatten() {
+                if e.path().is_file() {
+                    std::fs::copy(e.path(), dir.join(sub).join(e.file_name())).unwrap();
+                }
+            }
+        }
+        let marks = dir.join("measurements/markpts.txt");
+        let text = std::fs::read_to_string(&marks).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        // Line 5: ` 1,    4, 1638.5148, 1454.0811, 0.1`.
+        let mut fields: Vec<String> = lines[4].split(',').map(str::to_string).collect();
+        fields[3] = format!(" {y}");
+        lines[4] = fields.join(",");
+        std::fs::write(&marks, lines.join("\n") + "\n").unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_orient"))
+            .arg("adjust")
+            .arg(dir.join("camcaldemo.xml"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {stderr}");
+        assert!(
+            stderr.contains("markpts.txt:5: field `y`")
+                && stderr.contains("outside the 2272 × 1704 px frame"),
+            "{name}: {stderr}"
+        );
+    }
+}

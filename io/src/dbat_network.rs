@@ -193,8 +193,14 @@ fn truthy(v: &str) -> Option<bool> {
     }
 }
 
+/// How far outside the camera's frame an image point may lie, as a fraction of the frame's
+/// side (a measurement there is a wrong number, not a point).
+pub const FRAME_MARGIN: f64 = 0.05;
+
 impl DbatScript {
-    /// The script as a [`Network`] (see the module doc). Errors name the XML and the field.
+    /// The script as a [`Network`] (see the module doc). Errors name the XML and the field; an
+    /// image point outside the camera's frame (beyond [`FRAME_MARGIN`]) is an error naming its
+    /// file, line and coordinate.
     pub fn to_network(&self) -> Result<DbatNetwork, IoError> {
         if self.cameras.len() != 1 {
             return Err(invalid(
@@ -330,6 +336,32 @@ impl DbatScript {
                     field: "sxy".into(),
                     message: "no σ for this image point (no sxy column or attribute)".into(),
                 })?;
+            for (axis, (value, size)) in [
+                (ip.x_px, geometry.image_size_px[0]),
+                (ip.y_px, geometry.image_size_px[1]),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let margin = FRAME_MARGIN * f64::from(size);
+                if !(-margin..=f64::from(size) + margin).contains(&value) {
+                    return Err(IoError::Parse {
+                        file: self.sources.get(ip.source).map_or_else(
+                            || self.path.display().to_string(),
+                            |s| s.path.display().to_string(),
+                        ),
+                        line: ip.line,
+                        field: ["x", "y"][axis].into(),
+                        message: format!(
+                            "{value} px is outside the {} × {} px frame of the camera (a margin of \
+                             {:.0} % allowed)",
+                            geometry.image_size_px[0],
+                            geometry.image_size_px[1],
+                            100.0 * FRAME_MARGIN
+                        ),
+                    });
+                }
+            }
             let sensor_mm = [ip.x_px * pitch_x, ip.y_px * pitch_y];
             let sigma_mm = sigma_px * pitch_y;
             if let (Some(&point), false) = (
