@@ -198,6 +198,15 @@ fn truthy(v: &str) -> Option<bool> {
 pub const FRAME_MARGIN: f64 = 0.05;
 
 impl DbatScript {
+    /// The file a table record came from (`source` of the record), for errors: the table's
+    /// file, or the script when the record is inline.
+    pub(crate) fn source_file(&self, source: usize) -> String {
+        self.sources.get(source).map_or_else(
+            || self.path.display().to_string(),
+            |s| s.path.display().to_string(),
+        )
+    }
+
     /// The script as a [`Network`] (see the module doc). Errors name the XML and the field; an
     /// image point outside the camera's frame (beyond [`FRAME_MARGIN`]) is an error naming its
     /// file, line and coordinate.
@@ -316,10 +325,7 @@ impl DbatScript {
         for ip in &self.image_points {
             let Some(&image) = image_index.get(&ip.image_id) else {
                 return Err(IoError::Parse {
-                    file: self.sources.get(ip.source).map_or_else(
-                        || self.path.display().to_string(),
-                        |s| s.path.display().to_string(),
-                    ),
+                    file: self.source_file(ip.source),
                     line: ip.line,
                     field: "im".into(),
                     message: format!("image id {} is not in the images table", ip.image_id),
@@ -328,10 +334,7 @@ impl DbatScript {
             let sigma_px = ip.sigma_px[0]
                 .or(ip.sigma_px[1])
                 .ok_or_else(|| IoError::Parse {
-                    file: self.sources.get(ip.source).map_or_else(
-                        || self.path.display().to_string(),
-                        |s| s.path.display().to_string(),
-                    ),
+                    file: self.source_file(ip.source),
                     line: ip.line,
                     field: "sxy".into(),
                     message: "no σ for this image point (no sxy column or attribute)".into(),
@@ -346,10 +349,7 @@ impl DbatScript {
                 let margin = FRAME_MARGIN * f64::from(size);
                 if !(-margin..=f64::from(size) + margin).contains(&value) {
                     return Err(IoError::Parse {
-                        file: self.sources.get(ip.source).map_or_else(
-                            || self.path.display().to_string(),
-                            |s| s.path.display().to_string(),
-                        ),
+                        file: self.source_file(ip.source),
                         line: ip.line,
                         field: ["x", "y"][axis].into(),
                         message: format!(
@@ -395,10 +395,7 @@ impl DbatScript {
         }
         // Prior exterior orientation: camera positions with σ (by image id, or by label).
         for pe in &self.prior_eo {
-            let file = self.sources.get(pe.source).map_or_else(
-                || self.path.display().to_string(),
-                |s| s.path.display().to_string(),
-            );
+            let file = self.source_file(pe.source);
             let parse_error = |field: &str, message: String| IoError::Parse {
                 file: file.clone(),
                 line: pe.line,

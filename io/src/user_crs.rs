@@ -45,10 +45,7 @@ pub struct UserCrs {
 
 /// An error at point `p` (of `kind`) of `script`: its file and line, the point named.
 fn at_point(script: &DbatScript, p: &ObjectPoint, kind: &str, message: String) -> IoError {
-    let file = script.sources.get(p.source).map_or_else(
-        || script.path.display().to_string(),
-        |s| s.path.display().to_string(),
-    );
+    let file = script.source_file(p.source);
     IoError::Inconsistent {
         file: format!("{file}:{}", p.line),
         message: format!("{kind} point {}: {message}", p.id),
