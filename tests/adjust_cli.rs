@@ -172,9 +172,10 @@ fn sxb_check_points_in_json() {
 /// error of the adjustment, not a silently worse σ0.
 #[test]
 fn an_image_point_outside_the_frame_names_its_line() {
-    let Some(src) = common::shared_data("dbat/script/camcaldemo") else {
+    let Some(script) = common::shared_data("dbat/script/camcaldemo/camcaldemo.xml") else {
         return;
     };
+    let src = script.parent().unwrap();
     for (name, y) in [("huge", "4294967297"), ("negative", "-5000")] {
         let dir = common::scratch_dir(&format!("frame-{name}"));
         for sub in ["", "measurements", "reference", "images"] {
