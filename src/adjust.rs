@@ -189,15 +189,7 @@ pub fn run(req: &AdjustArgs, start: Instant) -> Result<()> {
         };
         write_results(req, &loaded.title, &outputs)?;
     }
-    if req.json {
-        println!("{value}");
-    } else {
-        print!("{text}");
-    }
-    match unusable {
-        Some(u) => Err(u.into()),
-        None => Ok(()),
-    }
+    crate::outcome::print_and_finish(req.json, &value, &text, unusable)
 }
 
 /// Writes `--report`, `--save-json`, `--out` and `--html`: only after everything succeeded

@@ -284,15 +284,7 @@ pub fn run_args(args: &CalibrateArgs, start: Instant) -> Result<()> {
         };
         write_results(args, &range_name, &outputs, refit)?;
     }
-    if args.json {
-        println!("{value}");
-    } else {
-        print!("{text}");
-    }
-    match unusable {
-        Some(u) => Err(u.into()),
-        None => Ok(()),
-    }
+    crate::outcome::print_and_finish(args.json, &value, &text, unusable)
 }
 
 /// Writes `--out`, `--html`, `--report` and `--opencv-yaml`: only after every step succeeded

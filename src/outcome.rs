@@ -61,3 +61,22 @@ pub fn exit_code(error: &anyhow::Error) -> ExitCode {
         _ => ExitCode::FAILURE,
     }
 }
+
+/// Prints the result (`value` with `--json`, else `text`) and returns the command's outcome:
+/// `Err(unusable)` for exit 3 or 4, else `Ok`. The last step of `adjust` and `calibrate`.
+pub fn print_and_finish(
+    json: bool,
+    value: &serde_json::Value,
+    text: &str,
+    unusable: Option<Unusable>,
+) -> anyhow::Result<()> {
+    if json {
+        println!("{value}");
+    } else {
+        print!("{text}");
+    }
+    match unusable {
+        Some(u) => Err(u.into()),
+        None => Ok(()),
+    }
+}
